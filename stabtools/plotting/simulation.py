@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["CLASS_COLORS", "space_time_plot", "fundamental_diagram_plot", "speed_std_plot"]
+__all__ = ["CLASS_COLORS", "space_time_plot", "fundamental_diagram_plot", "speed_std_plot", "collision_plot"]
 
 #: Colours of the paper's trajectory figures: green HDV, blue ACC, red attacked ACC.
 CLASS_COLORS = {"HDV": "tab:green", "ACC": "tab:blue", "attacked ACC": "tab:red"}
@@ -139,5 +139,38 @@ def speed_std_plot(result, *, scenarios=None, ax=None, labels=None) -> Figure:
         ax.plot(st.times, st.speed_std[b], label=lab)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("speed std [m/s]")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def collision_plot(collisions, *, ax=None) -> Figure:
+    """Collisions as points (time [s], index of the colliding follower), one colour per scenario.
+
+    Parameters
+    ----------
+    collisions : sequence of Collision
+        E.g. ``result.collisions`` of a :class:`~stabtools.sim.results.SimulationResult`.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw on (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure holding the axes.
+
+    Raises
+    ------
+    ValueError
+        If ``collisions`` is empty.
+    """
+    collisions = list(collisions)
+    if not collisions:
+        raise ValueError("no collisions to draw")
+    fig, ax = _axes(ax)
+    for b in sorted({c.scenario for c in collisions}):
+        mine = [c for c in collisions if c.scenario == b]
+        ax.plot([c.time for c in mine], [c.follower for c in mine], "x", ms=9, mew=2, label=f"scenario {b}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("colliding vehicle (follower index)")
     ax.legend(fontsize="small")
     return fig
