@@ -28,7 +28,20 @@ __all__ = ["SECTIONS", "initial_condition", "ring_factory"]
 
 
 def initial_condition(spec) -> InitialCondition:
-    """The spec's initial condition: uniform gaps (``ring.initial_gap`` fills the ring) plus its perturbation."""
+    """The spec's initial condition: uniform gaps (``ring.initial_gap`` fills the ring) plus its perturbation.
+
+    Parameters
+    ----------
+    spec : Scenario
+        The report spec; reads ``simulation.initial_speed`` ("equilibrium" or a speed [m/s]),
+        ``simulation.perturbation`` (``speed_dip`` amplitude [m/s] on one vehicle, ``gap_noise`` amplitude [m],
+        or none) and ``simulation.seed``.
+
+    Returns
+    -------
+    InitialCondition
+        For :func:`~stabtools.sim.api.simulate`'s ``initial=``.
+    """
     sim = spec.simulation
     speed = None if sim.initial_speed == "equilibrium" else float(sim.initial_speed)
     pert = sim.perturbation
@@ -40,7 +53,27 @@ def initial_condition(spec) -> InitialCondition:
 
 
 def ring_factory(spec, attack) -> Callable:
-    """``(kind, gains, length=None) -> Ring`` for the experiments module, from the spec's ring and attack."""
+    """``(kind, gains, length=None) -> Ring`` for the experiments module, from the spec's ring and attack.
+
+    Parameters
+    ----------
+    spec : Scenario
+        The report spec (its ``[ring]`` layout and models).
+    attack : str or AttackSpec
+        The attack applied to the ring's attacked ACCs (a name of the spec's ``[attacks.*]`` or the record).
+
+    Returns
+    -------
+    callable
+        ``factory(kind, gains, length=None)``: the ring with the attack's gains ``gains`` (mapping of gain
+        name to value) and, optionally, another ring length [m] (``kind`` is accepted for the experiments'
+        signature and not used).
+
+    Raises
+    ------
+    SpecError
+        If ``attack`` names no attack of the spec.
+    """
     att = spec.attack(attack)
 
     def factory(kind, gains, length=None):
@@ -109,7 +142,7 @@ def _section_simulations(ctx) -> Section:
         summary[name] = {k: v for k, v in js.items() if k != "result"}
         blocks.append(_fig(_grid_figure(exp.result, exp.labels, f"Space-time diagrams: {name}"),
                            f"spacetime-{name}", "Position along the ring vs time (green HDV, blue ACC, red "
-                                                "attacked ACC, × collision).", dpi=90 if len(exp.labels) <= 4 else 55))
+                                                "attacked ACC, × collision)."))
         rows = []
         for b, label in enumerate(exp.labels):
             col = exp.collisions[b]
