@@ -22,7 +22,17 @@ import stabtools as st  # noqa: E402
 from stabtools.regions.worstcase.results import BoundaryTrace, BudgetCurve, RingAttackSolution  # noqa: E402
 
 RESULT_TYPES = ("Linearization", "PeakGain", "RingAnalysis", "Region", "Lambda2Grid", "AttackSolution",
-                "RingAttackSolution", "BoundaryTrace", "BudgetCurve")
+                "RingAttackSolution", "BoundaryTrace", "BudgetCurve", "SimulationResult", "Collision")
+
+
+def _collision_run():
+    # Two vehicles with zero acceleration (law f = 0), the follower 10 m/s faster over a 5 m gap: the gap closes at
+    # 10 m/s and is <= 0 at t = 0.5 s (kinematics, as tests/test_simulate.py); batched with a calm 10-vehicle ring
+    # would need equal sizes, so the collision run is its own result.
+    zero = st.custom_model("0*s + c", {"c": 0.0})
+    ring = st.Ring((st.Vehicle(zero), st.Vehicle(zero)), 20.0)
+    return st.simulate(ring, duration=2.0, initial=st.InitialCondition(speed=10.0, dip=10.0, dip_vehicle=0),
+                       record_every=0.1, check_dt=False, engine="numpy")
 
 
 def _results():
@@ -53,6 +63,13 @@ def _results():
                                    {"delta": np.array([0.1, math.nan, 0.0])}, ("optimal", "infeasible", "unstable"),
                                    "", 1.0),
     }
+    calm = st.mixed_ring(10, 400.0, acc_every=5)
+    out["SimulationResult (trajectories)"] = st.simulate(calm, duration=20.0, record_every=1.0, engine="numpy")
+    out["SimulationResult (statistics only)"] = st.simulate(
+        [calm, st.mixed_ring(10, 350.0, acc_every=5)], duration=20.0, engine="numpy")
+    crash = _collision_run()
+    out["SimulationResult (collision)"] = crash
+    out["Collision"] = crash.collisions[0]
     return out
 
 
@@ -154,3 +171,67 @@ def test_py_typed_ships():
     from importlib.resources import files
 
     assert (files("stabtools") / "py.typed").is_file()
+
+
+# -- simulations ---------------------------------------------------------------------------------------------
+
+
+def test_collision_to_dict_is_the_kinematic_crash():
+    # Kinematics (see _collision_run): the 5 m gap closes at 10 m/s, first <= 0 at t = 0.5 s, vehicle 1 into 0.
+    d = RESULTS["Collision"].to_dict()
+    assert (d["scenario"], d["follower"], d["leader"]) == (0, 1, 0)
+    assert d["time"] == pytest.approx(0.5) and d["gap"] <= 0
+
+
+def test_simulation_to_dict_says_why_a_value_is_null():
+    crash = RESULTS["SimulationResult (collision)"].to_dict()["scenarios"][0]
+    assert crash["collided"] is True and crash["collision_time"] == pytest.approx(0.5)
+    assert "collision_time_reason" not in crash
+    calm = RESULTS["SimulationResult (trajectories)"].to_dict()["scenarios"][0]
+    assert calm["collision_time"] is None and calm["collision_time_reason"] == "no collision"
+    # the plain ring has no attacked vehicle, hence no follower of one: undefined, with its reason
+    assert calm["risk_ratio_followers_percent_reason"]
+    assert calm["classes"] == {"HDV": 8, "ACC": 2}  # mixed_ring(10, acc_every=5): vehicles 4 and 9 are ACCs
+
+
+def test_simulation_to_dict_summarises_arrays_unless_asked():
+    res = RESULTS["SimulationResult (trajectories)"]
+    small = res.to_dict()
+    assert "arrays" not in small
+    assert small["shapes"]["speed"] == list(res.speed.shape)
+    assert small["shapes"]["acceleration"] == [1, res.times.size, 10]
+    stats_only = RESULTS["SimulationResult (statistics only)"].to_dict()
+    assert stats_only["shapes"]["position"] is None and len(stats_only["scenarios"]) == 2
+    full = res.to_dict(arrays=True)
+    json.loads(json.dumps(full, allow_nan=False))
+    np.testing.assert_array_equal(np.array(full["arrays"]["speed"]), res.speed)
+    np.testing.assert_array_equal(np.array(full["arrays"]["times"]), res.times)
+    assert full["arrays"]["labels"] == [list(res.rings[0].labels)]
+    assert "times" not in RESULTS["SimulationResult (statistics only)"].to_dict(arrays=True)["arrays"]
+
+
+def test_simulation_plot_views():
+    res = RESULTS["SimulationResult (trajectories)"]
+    ax = res.plot()  # trajectories recorded: the space-time diagram, one line per vehicle
+    assert ax.get_ylabel() == "position on the ring [m]" and ax.get_ylim() == (0.0, 400.0)
+    ax = res.plot(view="speed-std")
+    np.testing.assert_array_equal(ax.lines[0].get_ydata(), res.stats.speed_std[0])
+    only = RESULTS["SimulationResult (statistics only)"]
+    ax = only.plot(scenario=1)  # no trajectories: "auto" draws the speed std of the chosen scenario
+    np.testing.assert_array_equal(ax.lines[0].get_ydata(), only.stats.speed_std[1])
+    with pytest.raises(st.ParameterError, match="'view'"):
+        res.plot(view="spacetime")
+    with pytest.raises(st.ParameterError, match="'view'.*record_every"):
+        only.plot(view="space-time")
+    with pytest.raises(st.ParameterError, match="'scenario'"):
+        only.plot(scenario=2)
+
+
+def test_collision_plot_marks_the_crash():
+    crash = RESULTS["SimulationResult (collision)"]
+    col = RESULTS["Collision"]
+    ax = col.plot()
+    assert ax.lines[0].get_xdata()[0] == pytest.approx(0.5) and ax.lines[0].get_ydata()[0] == 1
+    ax = col.plot(result=crash)  # the run's space-time diagram with the black cross at the crash time
+    crosses = [line for line in ax.lines if line.get_marker() == "x" and len(line.get_xdata())]
+    assert [float(line.get_xdata()[0]) for line in crosses] == [pytest.approx(0.5)]

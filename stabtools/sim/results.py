@@ -1,7 +1,9 @@
 """Results of the ring simulator: :class:`Collision`, :class:`SimulationStats`, :class:`SimulationResult`.
 
 Plain frozen records (what a run returns); they compute only small derived views (``risk_ratio``,
-``summary``).
+``summary``) and, like every result a user receives, offer ``to_dict()`` (strict JSON), ``_repr_html_`` (a
+notebook table) and ``.plot(ax=None)`` (matplotlib axes, drawn by :mod:`stabtools.plotting.simulation`, imported
+only when a figure is asked for).
 
 May import: ``stabtools.core``, ``stabtools.linear`` (for :class:`~stabtools.linear.ring.Ring`), and of ``sim``
 only :mod:`~stabtools.sim.energy` (for :class:`~stabtools.sim.energy.EnergyResult`).
@@ -13,7 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stabtools.core.display import html_table
 from stabtools.core.errors import ParameterError
+from stabtools.core.jsonio import jsonable, with_reasons
 from stabtools.linear.ring import ATTACKED, Ring
 from stabtools.sim.energy import EnergyResult
 
@@ -22,7 +26,21 @@ __all__ = ["Collision", "SimulationStats", "SimulationResult"]
 
 @dataclass(frozen=True)
 class Collision:
-    """A gap ``≤ 0``: scenario index, time [s] and the follower / leader vehicle indices."""
+    """A gap ``≤ 0`` (vehicle ``follower`` reached vehicle ``leader = follower − 1`` on its ring).
+
+    Parameters
+    ----------
+    scenario : int
+        Index of the ring in the batch.
+    time : float
+        Time [s] of the state in which the gap was first ``≤ 0``.
+    follower : int
+        Index of the colliding (following) vehicle.
+    leader : int
+        Index of the vehicle it hit (``follower − 1``, modulo the ring size).
+    gap : float
+        The gap [m] in that state (``≤ 0``: the overlap, negated).
+    """
 
     scenario: int
     time: float
@@ -31,8 +49,54 @@ class Collision:
     gap: float
 
     def to_dict(self) -> dict:
-        return {"scenario": self.scenario, "time": self.time, "follower": self.follower,
-                "leader": self.leader, "gap": self.gap}
+        """Strict-JSON-ready dict of the collision.
+
+        Returns
+        -------
+        dict
+            ``{"scenario", "time" [s], "follower", "leader", "gap" [m]}``.
+        """
+        return jsonable({"scenario": self.scenario, "time": self.time, "follower": self.follower,
+                         "leader": self.leader, "gap": self.gap})
+
+    def _repr_html_(self) -> str:
+        rows = [("scenario", self.scenario), ("time [s]", self.time), ("follower", self.follower),
+                ("leader", self.leader), ("gap [m]", self.gap)]
+        return html_table(f"collision: vehicle {self.follower} hit vehicle {self.leader}", rows)
+
+    def plot(self, ax=None, *, result: SimulationResult | None = None):
+        """Mark the collision: on its run's space-time diagram, or as a point (time, vehicle index).
+
+        Drawn by :func:`stabtools.plotting.simulation.space_time_plot` (with ``result``) or
+        :func:`~stabtools.plotting.simulation.collision_plot`.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on (default: a new figure).
+        result : SimulationResult, optional
+            The run the collision belongs to, recorded with trajectories (``simulate(..., record_every=...)``):
+            its scenario's space-time diagram is drawn with the collision marked.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes holding the collision marker (a black cross on the space-time diagram with ``result``).
+
+        Raises
+        ------
+        ParameterError
+            If ``result`` holds no trajectories or has no scenario ``self.scenario``.
+        """
+        from stabtools.plotting.simulation import collision_plot
+
+        if result is not None:
+            if not 0 <= self.scenario < result.batch:
+                raise ParameterError(f"The 'result' parameter has {result.batch} scenario(s); the collision "
+                                     f"belongs to scenario {self.scenario}.")
+            return result.plot(ax, scenario=self.scenario, view="space-time")
+        fig = collision_plot([self], ax=ax)
+        return ax if ax is not None else fig.axes[0]
 
 
 @dataclass(frozen=True)
@@ -353,3 +417,133 @@ class SimulationResult:
             "euler_dt_bound": float(self.dt_bound[b]) if self.dt_bound.size else None,
             **({} if self.energy is None else {"energy": self.energy_summary(b)}),
         }
+
+    def to_dict(self, *, arrays: bool = False) -> dict:
+        """Strict-JSON-ready dict of the run: settings, one :meth:`summary` per scenario, collisions, array shapes.
+
+        Without ``arrays`` the document stays small whatever the run's size (``O(batch × K)``: no per-step or
+        per-vehicle series); the large arrays are described by their shapes only.  ``arrays=True`` adds them
+        in full as nested lists (memory and text ``O(batch × T × m)``: use it for small runs, or write the
+        trajectories with ``stabtools simulate --npz`` instead).
+
+        Parameters
+        ----------
+        arrays : bool, default False
+            Include the arrays: ``"arrays": {"labels", "final_position" [m], "final_speed" [m/s],
+            "dt_bound" [s], "stats": {"times" [s], "speed_std" [m/s], "amplitude_max" [m/s]}}`` and, when
+            recorded, ``"times" [s], "position" [m], "speed" [m/s], "gap" [m], "acceleration" [m/s²]`` of
+            shape ``(batch, T, m)``.
+
+        Returns
+        -------
+        dict
+            ``batch, vehicles, dt [s], duration [s], steps, scheme, v_max [m/s], accel_bounds [m/s²], warmup [s],
+            seed, engine, engine_note``, ``scenarios`` (one :meth:`summary` each, plus ``classes``: vehicles
+            per class), ``collisions`` (:meth:`Collision.to_dict`), ``shapes`` (of every array, ``None`` for a
+            series not recorded) and, with ``arrays``, ``arrays``.  Non-finite numbers are ``None``; an undefined
+            summary value has a ``<key>_reason`` sibling (e.g. ``"mean_speed_reason"``).
+        """
+        scenarios = []
+        for b in range(self.batch):
+            labels = self.rings[b].labels
+            entry = with_reasons(
+                self.summary(b),
+                collision_time="no collision",
+                mean_speed="no counted state in the measurement window",
+                max_speed_std="no decimated statistics (stats_every=None) or none before the collision",
+                risk_ratio_percent="no counted vehicle-step",
+                risk_ratio_followers_percent="no follower of an attacked vehicle was counted",
+                euler_dt_bound="the dt bound was not checked (check_dt=False)")
+            entry["classes"] = {k: labels.count(k) for k in dict.fromkeys(labels)}
+            scenarios.append(entry)
+        st = self.stats
+        named = {"position": self.position, "speed": self.speed, "gap": self.gap, "acceleration": self.acceleration,
+                 "final_position": self.final_position, "final_speed": self.final_speed,
+                 "stats_speed_std": st.speed_std, "stats_amplitude_max": st.amplitude_max}
+        out = {"batch": self.batch, "vehicles": self.n_vehicles, "dt": self.dt, "duration": self.duration,
+               "steps": self.n_steps, "scheme": self.scheme, "v_max": self.v_max, "accel_bounds": self.accel_bounds,
+               "warmup": self.warmup, "seed": self.seed, "engine": self.engine, "engine_note": self.engine_note,
+               "scenarios": scenarios, "collisions": [c.to_dict() for c in self.collisions],
+               "shapes": {k: None if v is None else list(np.shape(v)) for k, v in named.items()}}
+        if arrays:
+            data = {"labels": [list(r.labels) for r in self.rings], "final_position": self.final_position,
+                    "final_speed": self.final_speed, "dt_bound": self.dt_bound,
+                    "stats": {"times": st.times, "speed_std": st.speed_std, "amplitude_max": st.amplitude_max}}
+            if self.times is not None:
+                data.update(times=self.times, position=self.position, speed=self.speed, gap=self.gap,
+                            acceleration=self.acceleration)
+            out["arrays"] = data
+        return jsonable(out)
+
+    def _repr_html_(self) -> str:
+        st = self.stats
+        rows = [("rings × vehicles", f"{self.batch} × {self.n_vehicles}"),
+                ("ring length [m]", [r.length for r in self.rings]),
+                ("duration [s]", self.duration), ("dt [s]", self.dt), ("scheme", self.scheme),
+                ("engine", self.engine), ("collided", self.collided),
+                ("min gap [m]", st.min_gap), ("mean speed [m/s]", st.mean_speed)]
+        if st.speed_std.shape[1]:
+            with np.errstate(invalid="ignore"):
+                peak = [float(np.nanmax(row)) if np.any(np.isfinite(row)) else None for row in st.speed_std]
+            rows.append(("max speed std [m/s]", peak))
+        rows += [(f"p_r TTC < {thr:g} s [%]", p) for thr, p in zip(st.ttc_thresholds, self.risk_ratio().T,
+                                                                  strict=True)]
+        rows.append(("trajectories", "recorded" if self.times is not None else "not recorded"))
+        return html_table(f"simulation of {self.batch} ring(s), {self.duration:g} s", rows)
+
+    def plot(self, ax=None, *, scenario: int = 0, view: str = "auto"):
+        """A figure of one scenario: its space-time diagram (Figs 6, 8) or its speed standard deviation.
+
+        Drawn by :func:`stabtools.plotting.simulation.space_time_plot` or
+        :func:`~stabtools.plotting.simulation.speed_std_plot`.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on (default: a new figure).
+        scenario : int, default 0
+            Ring of the batch to draw.
+        view : {"auto", "space-time", "speed-std"}, default "auto"
+            ``"space-time"``: position on the ring against time, one line per vehicle (needs trajectories,
+            ``simulate(..., record_every=...)``); ``"speed-std"``: standard deviation of the speeds across
+            vehicles [m/s] against time (needs ``stats_every``); ``"auto"``: the space-time diagram when
+            trajectories were recorded, else the speed standard deviation.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes holding the chosen view of scenario ``scenario``.
+
+        Raises
+        ------
+        ParameterError
+            If ``view`` or ``scenario`` is unknown, or the run did not record what the view needs.
+
+        Examples
+        --------
+        >>> from stabtools import mixed_ring, simulate
+        >>> res = simulate(mixed_ring(10, 400.0, acc_every=5), duration=20.0, record_every=1.0)
+        >>> res.plot().get_xlabel()
+        'time [s]'
+        """
+        from stabtools.plotting.simulation import space_time_plot, speed_std_plot
+
+        if view not in ("auto", "space-time", "speed-std"):
+            raise ParameterError(f"The 'view' parameter must be one of 'auto', 'space-time', 'speed-std'. "
+                                 f"Got {view!r} instead.")
+        if not 0 <= int(scenario) < self.batch:
+            raise ParameterError(f"The 'scenario' parameter must be in [0, {self.batch - 1}]. Got {scenario!r} "
+                                 "instead.")
+        if view == "auto":
+            view = "space-time" if self.times is not None else "speed-std"
+        if view == "space-time":
+            if self.times is None:
+                raise ParameterError("The 'view' parameter 'space-time' needs trajectories; simulate with "
+                                     "record_every=...")
+            fig = space_time_plot(self, scenario=int(scenario), ax=ax)
+        else:
+            if self.stats.times.size == 0:
+                raise ParameterError("The 'view' parameter 'speed-std' needs decimated statistics; simulate with "
+                                     "stats_every=...")
+            fig = speed_std_plot(self, scenarios=[int(scenario)], ax=ax)
+        return ax if ax is not None else fig.axes[0]

@@ -26,7 +26,23 @@ class AttackSchedule:
 
     A schedule overrides the parameter ``param`` (``"delta"``, ``"delta1"`` or ``"delta2"``) of every vehicle
     whose (attacked) model has it, each step; outside ``[start, stop)`` [s] the gain is 0 (no attack).  Values
-    are validated against the parameter's domain when they change (e.g. ``δ1 > −1``).
+    are validated against the parameter's domain when they change (e.g. ``δ1 > −1``).  Use one of the
+    subclasses (the base class draws no values).
+
+    Parameters
+    ----------
+    param : {"delta", "delta1", "delta2"}, default "delta"
+        The attack gain overridden: ``δ`` [1/s] of a Type I attack (eq. 2.7), ``δ1`` or ``δ2`` [-] of a Type II
+        attack (eq. 2.11).
+    start : float, default 0
+        Time [s] the attack starts (``≥ 0``).
+    stop : float, default inf
+        Time [s] the attack stops (``> start``); the gain is 0 from then on.
+
+    Raises
+    ------
+    ParameterError
+        If ``start`` is negative or not finite, or ``stop ≤ start``.
     """
 
     param: str = "delta"
@@ -42,6 +58,18 @@ class AttackSchedule:
                                  f"Got {self.stop!r} instead.")
 
     def active(self, t: float) -> bool:
+        """Whether the attack acts at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        bool
+            ``start ≤ t < stop``.
+        """
         return self.start <= t < self.stop
 
     def _key(self, t: float, step: int):
@@ -58,9 +86,22 @@ class ConstantSchedule(AttackSchedule):
 
     Parameters
     ----------
+    param, start, stop
+        The attack gain and the times [s] it acts, as in :class:`AttackSchedule`.
     value : float, array_like of shape ``(m,)`` or ``(batch, m)``, or None
-        Gain (per vehicle index, entries of non-attacked vehicles ignored); ``None`` (default) keeps each
-        vehicle's own parameter value (per-vehicle δ from the ring), i.e. only ``start``/``stop`` act.
+        Gain (per vehicle index, entries of non-attacked vehicles ignored; [1/s] for ``δ``, [-] for ``δ1``,
+        ``δ2``); ``None`` (default) keeps each vehicle's own parameter value (per-vehicle δ from the ring),
+        i.e. only ``start``/``stop`` act.
+
+    Raises
+    ------
+    ParameterError
+        As :class:`AttackSchedule`; a ``value`` of another shape is refused when the run starts.
+
+    Examples
+    --------
+    >>> ConstantSchedule(value=0.1, start=50.0).active(49.9), ConstantSchedule(value=0.1, start=50.0).active(50.0)
+    (False, True)
     """
 
     value: object = None
@@ -82,6 +123,24 @@ class PiecewiseUniformSchedule(AttackSchedule):
     ``numpy.random.default_rng([seed, 1, k])``: shape ``(m,)``, the same for every scenario of a batch
     (common random numbers), or ``(batch, m)`` with ``per_scenario=True``.  ``seed=None`` uses the seed given
     to :func:`simulate`.
+
+    Parameters
+    ----------
+    param, start, stop
+        The attack gain and the times [s] it acts, as in :class:`AttackSchedule`.
+    lo, hi : float, default 0
+        Bounds of the uniform draw (``lo ≤ hi``, finite), in the unit of ``param``.
+    hold : float, default 1
+        Seconds [s] each drawn value is held (``> 0``).
+    seed : int or None, default None
+        Seed of the draws; ``None`` uses the ``seed`` given to :func:`simulate`.
+    per_scenario : bool, default False
+        Draw a separate value for every scenario of the batch instead of one shared per vehicle index.
+
+    Raises
+    ------
+    ParameterError
+        As :class:`AttackSchedule`, or if ``hi < lo`` or ``hold ≤ 0``.
     """
 
     lo: float = 0.0
@@ -115,7 +174,21 @@ class PiecewiseUniformSchedule(AttackSchedule):
 
 @dataclass(frozen=True)
 class CallableSchedule(AttackSchedule):
-    """Gain from a user function ``func(t) -> float | array (m,) | array (batch, m)``, called every step."""
+    """Gain from a user function ``func(t) -> float | array (m,) | array (batch, m)``, called every step.
+
+    Parameters
+    ----------
+    param, start, stop
+        The attack gain and the times [s] it acts, as in :class:`AttackSchedule`.
+    func : callable
+        ``func(t)`` with ``t`` the time [s], returning the gain (scalar, per vehicle index ``(m,)`` or per
+        scenario and vehicle ``(batch, m)``), in the unit of ``param``; called only while active.
+
+    Raises
+    ------
+    ParameterError
+        As :class:`AttackSchedule`, or if ``func`` is not callable.
+    """
 
     func: Callable | None = None
 
