@@ -52,3 +52,34 @@ def test_bad_bounds(argv, message, capsys):
     code = main(["regions", *argv])
     err = capsys.readouterr().err
     assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_ovm_type1_is_fast_and_empty(capsys, monkeypatch):
+    """Regression (issue 10): ``regions --model ovm --attack type1`` took minutes.
+
+    OVM's law has no Δv term, so β2 = ∂f/∂Δv = 0 identically and the RDC (β2 > 0, eq. 3.1) fail everywhere:
+    both regions are empty.  The identically-zero β2 once counted as a root at every one of the 2001 grid
+    points, each refined by a scalar equilibrium solve; now a run of zeros gives no root.  Checked by counting
+    constraint evaluations (independent of machine load) rather than by timing.
+    """
+    from stabtools.regions import lambda2grid
+
+    calls = []
+    original = lambda2grid._Constraints.__call__
+
+    def counted(self, points):
+        calls.append(1)
+        return original(self, points)
+
+    monkeypatch.setattr(lambda2grid._Constraints, "__call__", counted)
+    code = main(["regions", "--model", "ovm", "--attack", "type1", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0
+    for kind in ("destabilizing", "degrading"):
+        reg = d["regions"][kind]
+        assert reg["intervals"] == [] and reg["area_fraction"] == 0.0
+        assert len(reg["rdc_breaks"]) <= 4  # -β3 changes sign once (δ = α for OVM, β3 = δ − α); β2 gives none
+    assert len(calls) < 400, f"{len(calls)} constraint evaluations"
+    # No attack meets the RDC margin (β2 = 0), so the casadi problems are infeasible and say so.
+    for key in ("worst_case", "worst_case_hinf", "stealthiest"):
+        assert d[key]["status"] == "infeasible" and d[key]["delta"] == {}

@@ -196,8 +196,10 @@ def equilibrium_gap(model: CarFollowingModel, speed, params: Mapping | None = No
                 np.broadcast(v, *args).shape)
             s = np.where(np.isfinite(s) & (s > 0), s, np.nan)
         else:
+            f0 = model.compiled.f0  # looked up once: the cache key (the model's symbols) is rebuilt per access
+
             def residual(x):
-                return model.compiled.f0(x, v, *args)
+                return f0(x, v, *args)
 
             shape = np.broadcast(v, *[np.asarray(a) for a in args]).shape
             s = bisect(residual, np.full(shape, 1e-9), np.full(shape, MAX_GAP), steps=_BISECTION_STEPS)
@@ -254,8 +256,10 @@ def equilibrium_speed(model: CarFollowingModel, gap, params: Mapping | None = No
         else:
             hi = np.where(np.isfinite(vmax), vmax, MAX_SPEED)
 
+            f0 = model.compiled.f0
+
             def residual(x):
-                return model.compiled.f0(s, x, *args)
+                return f0(s, x, *args)
 
             shape = np.broadcast(s, hi, *[np.asarray(a) for a in args]).shape
             v = bisect(residual, np.zeros(shape), np.broadcast_to(hi, shape).astype(float), increasing=False,

@@ -49,7 +49,12 @@ def _roots_1d(f, x, y, scale):
     """Sign changes (Brent) and touching roots of one sampled function."""
     roots, touches = [], []
     finite = np.isfinite(y)
-    for i in np.flatnonzero(finite & (y == 0)):
+    nonzero = finite & (y != 0)
+    before = np.concatenate([[False], nonzero[:-1]])
+    after = np.concatenate([nonzero[1:], [False]])
+    # An exact zero is a root where it borders a non-zero value: a run of zeros (a constraint identically 0,
+    # e.g. OVM's β2 = ∂f/∂Δv) contributes only its ends, not one root per grid point.
+    for i in np.flatnonzero(finite & (y == 0) & (before | after)):
         roots.append(float(x[i]))
     both = finite[:-1] & finite[1:]
     for i in np.flatnonzero(both & (y[:-1] * y[1:] < 0)):
@@ -137,10 +142,10 @@ def _intervals_1d(cons: _Constraints, lo: float, hi: float, n_grid: int):
     edges = sorted({lo, hi, *[b for b in breaks if lo < b < hi]})
     intervals: list[tuple[float, float]] = []
     touch_set = set(touches)
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
-        if b <= a:
-            continue
-        if bool(cons.member(np.array([[0.5 * (a + b)]]))[0]):
+    pieces = [(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+    inside = cons.member(np.array([[0.5 * (a + b)] for a, b in pieces])) if pieces else []
+    for (a, b), member in zip(pieces, inside, strict=True):
+        if bool(member):
             if intervals and intervals[-1][1] == a and a not in touch_set:
                 intervals[-1] = (intervals[-1][0], b)
             else:
