@@ -63,6 +63,26 @@ def test_pyproject_ships_the_data_and_metadata():
     assert any(d.startswith("markdown-it-py") for d in meta["project"]["dependencies"])
 
 
+def test_classifiers_are_valid_and_urls_are_real():
+    # Every classifier must be one PyPI accepts (the trove-classifiers package is PyPI's own list); the Python
+    # versions listed include the one running these tests (CI's) and respect requires-python; project URLs, if any, must be web
+    # addresses (the project has none: no public repository or documentation site; see pyproject.toml).
+    import tomllib
+
+    trove = pytest.importorskip("trove_classifiers", reason="trove-classifiers (test extra) is not installed")
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    unknown = [c for c in project["classifiers"] if c not in trove.classifiers]
+    assert unknown == []
+    versions = {c.rsplit(" :: ", 1)[1] for c in project["classifiers"]
+                if c.startswith("Programming Language :: Python :: 3.")}
+    assert f"{sys.version_info.major}.{sys.version_info.minor}" in versions
+    low = tuple(int(x) for x in project["requires-python"].removeprefix(">=").split("."))
+    assert all(tuple(int(x) for x in v.split(".")) >= low for v in versions)
+    for name, url in project.get("urls", {}).items():
+        assert url.startswith("https://"), (name, url)
+    assert "include CHANGELOG.md" in (ROOT / "MANIFEST.in").read_text() and (ROOT / "CHANGELOG.md").is_file()
+
+
 def _run(cmd, cwd, env=None, timeout=300):
     proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     assert proc.returncode == 0, f"{cmd}: exit {proc.returncode}\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
