@@ -424,6 +424,8 @@ class ReportSpec:
         Scale of the experiments.
     paper_comparison : bool, default False
         Show the paper's printed values beside ours.
+    jobs : int or None
+        Worker processes of the build (None: all cores).
     """
 
     title: str = key("stabtools report", kind="str", doc="report title")
@@ -436,3 +438,6 @@ class ReportSpec:
                     "report --size` / `load_spec(size=…)` override it")
     paper_comparison: bool = key(False, kind="bool", doc="put the paper's printed numbers beside ours (only "
                                  "meaningful for `paper.toml`)")
+    jobs: int | None = key(None, kind="int", ge=1, type="integer in [1, 256]", default_text="all cores",
+                           doc="worker processes of the build (`stabtools report --jobs` overrides it); the "
+                           "report is the same for any value")

@@ -59,6 +59,8 @@ _SCHEDULE_KEYS = toml_keys(ScheduleSpec)
 _SIM_KEYS = toml_keys(SimulationSpec)
 _PERTURBATION_KEYS = toml_keys(PerturbationSpec)
 _REPORT_KEYS = toml_keys(ReportSpec)
+#: Largest ``report.jobs`` (the builder's ``MAX_JOBS``; a test checks they agree).
+_MAX_JOBS = 256
 
 
 def _models(top: _Table) -> dict[str, ModelSpec]:
@@ -542,4 +544,7 @@ def _report(t: _Table, size: str) -> ReportSpec:
     if len(set(formats)) != len(formats):
         raise _error(t.sub("formats"), "lists a format twice")
     t.raw("size", default(ReportSpec, "size"))  # validated by _build
-    return ReportSpec(title, description, tuple(formats), size, t.read(ReportSpec, "paper_comparison"))
+    jobs = t.read(ReportSpec, "jobs")
+    if jobs is not None and jobs > _MAX_JOBS:
+        raise _error(t.sub("jobs"), f"must be <= {_MAX_JOBS}. Got {jobs} instead.")
+    return ReportSpec(title, description, tuple(formats), size, t.read(ReportSpec, "paper_comparison"), jobs)
