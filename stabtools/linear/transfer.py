@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from stabtools.core.deprecation import renamed_keywords
 from stabtools.core.display import html_table
 from stabtools.core.jsonio import jsonable
 from stabtools.linear.criteria import instability_index
@@ -213,19 +214,21 @@ def platoon_gain(beta: ArrayLike, frequency: ArrayLike) -> np.ndarray:
         return np.exp(np.sum(np.log(gain(beta[:, 0], beta[:, 1], beta[:, 2], w)), axis=-1))
 
 
-def platoon_peak_gain(beta: ArrayLike, *, n_grid: int = 4000, wmin: float = 1e-5, wmax: float | None = None
-                      ) -> PeakGain:
+@renamed_keywords(wmin="frequency_min", wmax="frequency_max")
+def platoon_peak_gain(beta: ArrayLike, *, n_grid: int = 4000, frequency_min: float = 1e-5,
+                      frequency_max: float | None = None) -> PeakGain:
     """Peak of ``∏|G_i(iω)|``: a dense log-spaced sweep refined by a bounded local optimiser.
 
     Parameters
     ----------
     beta : array_like, shape (m, 3)
     n_grid : int
-        Points of the log-spaced sweep over ``[wmin, wmax]`` [rad/s].
-    wmax : float, optional
-        Upper sweep frequency; default ``10 · max(sqrt(β1), β2 − β3)``.
-    wmin : float, default 1e-5
-        Lower sweep frequency [rad/s].
+        Points of the log-spaced sweep over ``[frequency_min, frequency_max]`` [rad/s].
+    frequency_min : float, default 1e-5
+        Lower sweep frequency [rad/s] (``wmin=`` before 0.2, deprecated).
+    frequency_max : float, optional
+        Upper sweep frequency [rad/s]; default ``10 · max(sqrt(β1), β2 − β3)`` (``wmax=`` before 0.2,
+        deprecated).
 
     Returns
     -------
@@ -237,9 +240,9 @@ def platoon_peak_gain(beta: ArrayLike, *, n_grid: int = 4000, wmin: float = 1e-5
     stable = bool(np.all((b1 > 0) & (b2 - b3 > 0)))
     if not stable:
         return PeakGain(np.nan, np.nan, False, np.inf, beta)
-    if wmax is None:
-        wmax = 10.0 * float(max(np.sqrt(b1).max(), (b2 - b3).max(), 1.0))
-    grid = np.geomspace(wmin, wmax, n_grid)
+    if frequency_max is None:
+        frequency_max = 10.0 * float(max(np.sqrt(b1).max(), (b2 - b3).max(), 1.0))
+    grid = np.geomspace(frequency_min, frequency_max, n_grid)
     logg = np.log(platoon_gain(beta, grid))
     i = int(np.argmax(logg))
     if logg[i] <= 0.0:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from stabtools.core.deprecation import renamed_keywords
 from stabtools.core.errors import ParameterError
 from stabtools.models.laws import DV, CarFollowingModel, Param, S, V
 
@@ -112,15 +113,17 @@ def combined(model: CarFollowingModel, **defaults: float) -> CarFollowingModel:
 _TRANSFORMS = {"type1": type1, "type2": type2, "combined": combined}
 
 
-def attack_model(model: CarFollowingModel, kind: str, **defaults: float) -> CarFollowingModel:
-    """Apply the attack named ``kind`` (``type1``, ``type2`` or ``combined``).
+@renamed_keywords(kind="attack")
+def attack_model(model: CarFollowingModel, attack: str, **defaults: float) -> CarFollowingModel:
+    """Apply the attack named ``attack`` (``type1``, ``type2`` or ``combined``).
 
     Parameters
     ----------
     model : CarFollowingModel
         The clean law.
-    kind : str
-        Attack class: ``"type1"``, ``"type2"`` or ``"combined"``.
+    attack : str
+        Attack class: ``"type1"`` (eq. 2.8), ``"type2"`` (eq. 2.10) or ``"combined"`` (``kind=`` before 0.2,
+        deprecated).
     **defaults : float
         Defaults of the attack gains.
 
@@ -135,38 +138,40 @@ def attack_model(model: CarFollowingModel, kind: str, **defaults: float) -> CarF
         For an attack name other than ``"type1"``, ``"type2"`` or ``"combined"``.
     """
     try:
-        transform = _TRANSFORMS[kind]
+        transform = _TRANSFORMS[attack]
     except KeyError:
-        raise ParameterError(f"unknown attack '{kind}'; choose from {', '.join(ATTACKS)}") from None
+        raise ParameterError(f"unknown attack '{attack}'; choose from {', '.join(ATTACKS)}") from None
     return transform(model, **defaults)
 
 
-def ensure_attacked(model: CarFollowingModel, kind: str, *, allowed: tuple[str, ...] = ATTACKS) -> CarFollowingModel:
-    """``model`` under attack ``kind``: a clean model is transformed, an attacked one must match ``kind``.
+@renamed_keywords(kind="attack")
+def ensure_attacked(model: CarFollowingModel, attack: str, *, allowed: tuple[str, ...] = ATTACKS
+                    ) -> CarFollowingModel:
+    """``model`` under ``attack``: a clean model is transformed, an attacked one must match ``attack``.
 
     Parameters
     ----------
     model : CarFollowingModel
         Clean or already attacked law.
-    kind : str
-        Attack class: ``"type1"``, ``"type2"`` or ``"combined"``.
+    attack : str
+        Attack class: ``"type1"``, ``"type2"`` or ``"combined"`` (``kind=`` before 0.2, deprecated).
     allowed : tuple of str
         Attack names accepted by the caller.
 
     Returns
     -------
     CarFollowingModel
-        The model under attack ``kind``.
+        The model under ``attack``.
 
     Raises
     ------
     ParameterError
-        For an attack name outside ``allowed``, or a model already attacked by another kind.
+        For an attack name outside ``allowed``, or a model already attacked by another class.
     """
-    if kind not in allowed:
-        raise ParameterError(f"unknown attack '{kind}'; choose from {', '.join(allowed)}")
+    if attack not in allowed:
+        raise ParameterError(f"unknown attack '{attack}'; choose from {', '.join(allowed)}")
     if model.attack is None:
-        return attack_model(model, kind)
-    if model.attack != kind:
-        raise ParameterError(f"model {model.name} is attacked by {model.attack}, not {kind}")
+        return attack_model(model, attack)
+    if model.attack != attack:
+        raise ParameterError(f"model {model.name} is attacked by {model.attack}, not {attack}")
     return model
