@@ -37,6 +37,8 @@ class ReportContext:
         Every paper-vs-ours row with the section it came from (filled by :meth:`compare`).
     timings : dict
         Wall-clock seconds per section [s].
+    files : dict of str to str
+        Extra files of the report's data folder (``data/<name>``), name to text (e.g. a sweep's tidy table).
 
     Examples
     --------
@@ -51,6 +53,7 @@ class ReportContext:
     summary: dict = field(default_factory=dict)
     comparisons: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
+    files: dict = field(default_factory=dict)
     _ring_speed: float | None = field(default=None, init=False, repr=False)
 
     @property

@@ -36,6 +36,8 @@ class Report:
         Wall-clock values [s] (per analysis, and every solver ``solve_time`` keyed by its ``summary`` path);
         written to ``timings.json``, never to ``summary.json``, so that the same spec and seed give a
         byte-identical ``summary.json``.
+    data_files : mapping of str to str
+        Extra files of ``DIR/data/`` (file name to text), written beside the tables' CSV files.
     """
 
     title: str
@@ -44,6 +46,7 @@ class Report:
     description: str = ""
     meta: Mapping = field(default_factory=dict)
     timings: Mapping = field(default_factory=dict)
+    data_files: Mapping = field(default_factory=dict)
 
     def __post_init__(self):
         sections = tuple(self.sections)

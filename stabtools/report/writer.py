@@ -180,10 +180,14 @@ def _write_files(report, root: Path, formats: tuple[str, ...]) -> None:
         for fig in figures:
             (root / "figures" / f"{fig.name}.png").write_bytes(fig.png())
     tables = report.tables()
-    if tables:
+    files = dict(getattr(report, "data_files", None) or {})
+    if tables or files:
         (root / "data").mkdir()
         for t in tables:
             (root / "data" / f"{t.name}.csv").write_text(csv_text(t), encoding="utf-8")
+        for name, text in files.items():
+            _check_data_name(name)
+            (root / "data" / name).write_text(text, encoding="utf-8")
     summary = dumps(render_summary(report), indent=2, ensure_ascii=False)
     (root / "summary.json").write_text(summary + "\n", encoding="utf-8")
     timings = getattr(report, "timings", None)
@@ -193,6 +197,12 @@ def _write_files(report, root: Path, formats: tuple[str, ...]) -> None:
         (root / "report.md").write_text(render_markdown(report), encoding="utf-8")
     if "html" in formats:
         (root / "report.html").write_text(render_html(report), encoding="utf-8")
+
+
+def _check_data_name(name: str) -> None:
+    """A data file name is a plain file name (no directory, not hidden)."""
+    if not isinstance(name, str) or not name or "/" in name or "\\" in name or name.startswith("."):
+        raise ReportError(f"data file name {name!r} must be a plain file name")
 
 
 @contextlib.contextmanager
