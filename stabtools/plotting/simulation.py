@@ -1,4 +1,4 @@
-"""Figures of simulations: space-time diagrams (Figs 6, 8), fundamental diagrams (Figs 7, 9), speed std.
+"""Figures of simulations: speed-coloured space-time diagrams (Figs 6, 8), fundamental diagrams (Figs 7, 9), speed std.
 
 The functions only consume results (:class:`~stabtools.sim.results.SimulationResult`,
 :class:`~stabtools.sim.metrics.FundamentalDiagram`); they take ``ax=None`` and return the Figure, never
@@ -25,12 +25,136 @@ def _axes(ax, figsize=(6.4, 4.0)):
     return ax.figure, ax
 
 
-def space_time_plot(result, *, scenario: int = 0, ax=None, linewidth: float = 0.6) -> Figure:
-    """Position along the ring (mod ``L``) against time, one line per vehicle, like Figs 6 and 8.
+#: Colour map of the speed-coloured space-time images: red slow (jams), green fast.
+SPEED_CMAP = "RdYlGn"
 
-    Green HDV, blue ACC, red attacked ACC; a collision is marked with a black cross at its time and place and
-    the
-    trajectories stop there.  Needs trajectories (``simulate(..., record_every=...)``).
+
+def _shown_end(result, scenario: int) -> int:
+    """Number of recorded states drawn for one ring: all, or up to and including its collision."""
+    t = result.times
+    if result.collided[scenario]:
+        return int(np.searchsorted(t, result.collision_time[scenario], side="right"))
+    return t.size
+
+
+def speed_field(result, *, scenario: int = 0, cells: int = 240) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ring's speed as a time × position field: each recorded state's vehicle speeds, interpolated
+    linearly (and periodically, across the wrap) between consecutive vehicles along the ring.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulation with trajectories (``simulate(..., record_every=...)``).
+    scenario : int, default 0
+        Ring of the batch.
+    cells : int, default 240
+        Number of position cells along the ring (cell centres ``(k + ½) L / cells``).
+
+    Returns
+    -------
+    times : ndarray (T,)
+        Recorded times [s].
+    positions : ndarray (cells,)
+        Cell centres along the ring [m], in ``[0, L)``.
+    speed : ndarray (T, cells)
+        Speed [m/s] at each cell and time; NaN after the ring's collision (the state is not physical).
+
+    Raises
+    ------
+    ValueError
+        If the result holds no trajectories or ``cells < 2``.
+    """
+    if result.position is None or result.speed is None:
+        raise ValueError("the result has no trajectories; simulate with record_every=...")
+    if int(cells) < 2:
+        raise ValueError(f"cells: need at least 2 position cells, got {cells!r}")
+    length = float(result.rings[scenario].length)
+    x = (np.arange(int(cells)) + 0.5) * length / int(cells)
+    t = np.asarray(result.times, dtype=float)
+    field = np.full((t.size, x.size), np.nan)
+    pos = np.mod(result.position[scenario], length)
+    vel = result.speed[scenario]
+    for k in range(_shown_end(result, scenario)):
+        order = np.argsort(pos[k])
+        field[k] = np.interp(x, pos[k][order], vel[k][order], period=length)
+    return t, x, field
+
+
+def _speed_image(ax, t, x, field, *, vmin, vmax, cmap):
+    """Draw ``field`` (time × position) as an image on ``ax``: time along x, position along y."""
+    dt = np.diff(t)
+    if t.size > 1 and np.allclose(dt, dt[0], rtol=1e-6):
+        half, dx = 0.5 * dt[0], x[1] - x[0]
+        return ax.imshow(field.T, origin="lower", aspect="auto", interpolation="nearest", cmap=cmap, vmin=vmin,
+                         vmax=vmax, extent=(t[0] - half, t[-1] + half, x[0] - 0.5 * dx, x[-1] + 0.5 * dx))
+    return ax.pcolormesh(t, x, field.T, shading="nearest", cmap=cmap, vmin=vmin, vmax=vmax, rasterized=True)
+
+
+#: Smallest colour range of the speed images [m/s]: narrower data ranges are widened about their middle, so
+#: a nearly uniform flow stays one colour instead of showing round-off as contrast.
+MIN_SPEED_RANGE = 2.0
+
+
+def _speed_limits(result, scenarios) -> tuple[float, float]:
+    """Colour range [m/s]: the smallest to the largest speed drawn (rings up to their collision), at least
+    :data:`MIN_SPEED_RANGE` wide and never below 0."""
+    lo, hi = np.inf, -np.inf
+    for b in scenarios:
+        v = result.speed[b][:_shown_end(result, b)]
+        if v.size and np.isfinite(v).any():
+            lo, hi = min(lo, float(np.nanmin(v))), max(hi, float(np.nanmax(v)))
+    if not np.isfinite(lo):
+        return 0.0, MIN_SPEED_RANGE
+    if hi - lo < MIN_SPEED_RANGE:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * MIN_SPEED_RANGE, mid + 0.5 * MIN_SPEED_RANGE
+        if lo < 0:
+            lo, hi = 0.0, MIN_SPEED_RANGE
+    return lo, hi
+
+
+def _draw_trajectories(ax, result, scenario: int, colors, linewidth: float, dashed: bool) -> list:
+    """Trajectories of the vehicle classes in ``colors`` (class label → colour) and the collision (×).
+
+    Returns one legend handle per drawn class and one for the collision.
+    """
+    ring = result.rings[scenario]
+    t, pos = result.times, result.position[scenario]
+    end = _shown_end(result, scenario)
+    wrapped = np.mod(pos[:end], ring.length)
+    handles = {}
+    for i, label in enumerate(ring.labels):
+        if label not in colors:
+            continue
+        y = wrapped[:, i].copy()
+        y[1:][np.diff(y) < -0.5 * ring.length] = np.nan  # break the line where it wraps around
+        line, = ax.plot(t[:end], y, color=colors[label], lw=linewidth, ls=(0, (2, 1.5)) if dashed else "-")
+        if label not in handles:
+            line.set_label(f"{label} trajectory" if dashed else label)
+            handles[label] = line
+    out = [handles[lab] for lab in colors if lab in handles]
+    for c in result.collisions:
+        if c.scenario == scenario:
+            j = min(int(np.searchsorted(t, c.time)), t.size - 1)
+            mark, = ax.plot([c.time], [np.mod(pos[j, c.follower], ring.length)], "x", color="k", ms=9, mew=2,
+                            clip_on=False, zorder=6)
+            if len(out) == len(handles):
+                mark.set_label("collision")
+                out.append(mark)
+    return out
+
+
+def space_time_plot(result, *, scenario: int = 0, ax=None, style: str = "speed", cells: int = 240,
+                    vmin: float | None = None, vmax: float | None = None, cmap: str = SPEED_CMAP,
+                    overlay=("attacked ACC",), colorbar: bool = True, legend: bool = True,
+                    linewidth: float = 0.6) -> Figure:
+    """Space-time diagram of one ring (Figs 6, 8): position along the ring (mod ``L``) against time.
+
+    ``style="speed"`` (default) draws the speed-coloured image of :func:`speed_field`, as in ring-road
+    experiments: stop-and-go waves show as red bands travelling backwards; the trajectories of the ``overlay``
+    vehicle classes are drawn on it as thin dashed black lines and a collision as a black × (the image stops
+    there).  ``style="lines"`` draws one line per vehicle instead (green HDV, blue ACC, red attacked ACC).
+    The legend sits above the axes, never on the data.  Needs trajectories (``simulate(..., record_every=...)``).
 
     Parameters
     ----------
@@ -40,45 +164,143 @@ def space_time_plot(result, *, scenario: int = 0, ax=None, linewidth: float = 0.
         Ring of the batch to draw.
     ax : matplotlib.axes.Axes, optional
         Axes to draw on (default: a new figure).
+    style : {"speed", "lines"}, default "speed"
+        Speed-coloured image or one trajectory line per vehicle.
+    cells : int, default 240
+        Position cells of the image.
+    vmin, vmax : float, optional
+        Colour range [m/s]; default the smallest to the largest speed drawn, widened to at least
+        :data:`MIN_SPEED_RANGE`.
+    cmap : str, default SPEED_CMAP ("RdYlGn")
+        Matplotlib colour map of the speed.
+    overlay : sequence of str, default ("attacked ACC",)
+        Vehicle classes (``Ring.labels``) whose trajectories are drawn on the image.
+    colorbar : bool, default True
+        Add a colour bar (speed [m/s]) beside the axes.
+    legend : bool, default True
+        Add the legend (above the axes).
     linewidth : float, default 0.6
         Line width [pt].
 
     Returns
     -------
     matplotlib.figure.Figure
+        The figure holding the axes: the image (or lines), its colour bar, overlays and legend.
 
     Raises
     ------
     ValueError
-        If the result holds no trajectories.
+        If the result holds no trajectories or ``style`` is unknown.
+
+    Examples
+    --------
+    >>> from stabtools import mixed_ring, simulate
+    >>> res = simulate(mixed_ring(10, 400.0, acc_every=5), duration=20.0, record_every=1.0)
+    >>> fig = space_time_plot(res)
+    >>> fig.axes[0].get_ylabel(), len(fig.axes[0].images)
+    ('position on the ring [m]', 1)
     """
     if result.position is None:
         raise ValueError("the result has no trajectories; simulate with record_every=...")
+    if style not in ("speed", "lines"):
+        raise ValueError(f"style: must be 'speed' or 'lines', got {style!r}")
     fig, ax = _axes(ax)
     ring = result.rings[scenario]
     t = result.times
-    pos = result.position[scenario]
-    end = t.size
-    if result.collided[scenario]:
-        end = int(np.searchsorted(t, result.collision_time[scenario], side="right"))
-    wrapped = np.mod(pos[:end], ring.length)
-    for i, label in enumerate(ring.labels):
-        y = wrapped[:, i].copy()
-        y[1:][np.diff(y) < -0.5 * ring.length] = np.nan  # break the line where it wraps around
-        ax.plot(t[:end], y, color=CLASS_COLORS.get(label, "0.4"), lw=linewidth)
-    for c in result.collisions:
-        if c.scenario == scenario:
-            j = min(int(np.searchsorted(t, c.time)), t.size - 1)
-            ax.plot([c.time], [np.mod(pos[j, c.follower], ring.length)], "kx", ms=9, mew=2)
-    handles = [ax.plot([], [], color=col, label=lab)[0]
-               for lab, col in CLASS_COLORS.items() if lab in ring.labels]
-    if result.collided[scenario]:
-        handles.append(ax.plot([], [], "kx", label="collision")[0])
-    ax.legend(handles=handles, loc="upper right", fontsize="small")
+    if style == "speed":
+        lo, hi = _speed_limits(result, [scenario])
+        tt, x, field = speed_field(result, scenario=scenario, cells=cells)
+        img = _speed_image(ax, tt, x, field, vmin=lo if vmin is None else vmin, vmax=hi if vmax is None else vmax,
+                           cmap=cmap)
+        if colorbar:
+            fig.colorbar(img, ax=ax, label="speed [m/s]")
+        handles = _draw_trajectories(ax, result, scenario, dict.fromkeys(overlay, "k"), linewidth, dashed=True)
+    else:
+        handles = _draw_trajectories(ax, result, scenario, CLASS_COLORS, linewidth, dashed=False)
+    if legend and handles:
+        ax.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.01), ncol=len(handles),
+                  fontsize="small", frameon=False, borderaxespad=0.0)
     ax.set_xlim(t[0], t[-1])
     ax.set_ylim(0, ring.length)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("position on the ring [m]")
+    return fig
+
+
+def space_time_grid_plot(result, labels, *, title: str = "", cols: int | None = None, cells: int = 240,
+                         cmap: str = SPEED_CMAP, overlay=("attacked ACC",)) -> Figure:
+    """Speed-coloured space-time images of every ring of a batch, one panel each, one shared colour scale.
+
+    The colour bar (speed [m/s]; one range over all rings, so panels compare) sits right of the panels and the
+    legend below them, outside every axes.  Panels share the time axis; each keeps its ring's length.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A batch simulation with trajectories.
+    labels : sequence of str
+        Panel title per ring (one per scenario of the batch, in order).
+    title : str, optional
+        Figure title.
+    cols : int, optional
+        Panels per row (default 2 for up to 4 rings, else 5).
+    cells : int, default 240
+        Position cells of each image.
+    cmap : str, default SPEED_CMAP ("RdYlGn")
+        Matplotlib colour map of the speed.
+    overlay : sequence of str, default ("attacked ACC",)
+        Vehicle classes whose trajectories are drawn on the images.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per ring (unused grid cells hidden), the shared colour bar and the figure legend.
+
+    Raises
+    ------
+    ValueError
+        If ``labels`` does not match the batch or the result has no trajectories.
+
+    Examples
+    --------
+    >>> from stabtools import mixed_ring, simulate
+    >>> res = simulate([mixed_ring(10, 400.0, acc_every=5)] * 2, duration=20.0, record_every=1.0)
+    >>> fig = space_time_grid_plot(res, ["a", "b"])
+    >>> sum(len(a.images) for a in fig.axes)
+    2
+    """
+    n = len(labels)
+    if n != result.batch:
+        raise ValueError(f"labels: need one per ring ({result.batch}), got {n}")
+    if result.position is None:
+        raise ValueError("the result has no trajectories; simulate with record_every=...")
+    cols = int(cols) if cols else min(n, 5 if n > 4 else 2)
+    rows = int(np.ceil(n / cols))
+    fig = Figure(figsize=(3.0 * cols + 1.2, 2.5 * rows + 0.9), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False, sharex=True))
+    lo, hi = _speed_limits(result, range(n))
+    handles, image = [], None
+    for b, ax in enumerate(axes.ravel()):
+        if b >= n:
+            ax.set_visible(False)
+            continue
+        space_time_plot(result, scenario=b, ax=ax, cells=cells, vmin=lo, vmax=hi, cmap=cmap, overlay=overlay,
+                        colorbar=False, legend=False, linewidth=0.4)
+        image = ax.images[0] if ax.images else ax.collections[0]
+        for h in ax.get_lines():
+            if h.get_label() and not h.get_label().startswith("_") and \
+                    all(g.get_label() != h.get_label() for g in handles):
+                handles.append(h)
+        ax.set_title(labels[b], fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.set_xlabel("time [s]" if b // cols == rows - 1 else "", fontsize=8)
+        ax.set_ylabel("position [m]" if b % cols == 0 else "", fontsize=8)
+    fig.colorbar(image, ax=axes, label="speed [m/s]", shrink=0.9 if rows > 1 else 1.0)
+    if handles:
+        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize="small",
+                   frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=10)
     return fig
 
 

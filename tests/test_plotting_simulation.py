@@ -1,0 +1,121 @@
+"""Speed-coloured space-time images (stabtools.plotting.simulation).
+
+References: the speed field is linear interpolation between consecutive vehicles along the ring, so on a
+hand-made two-vehicle ring every value is worked out by hand below (the textbook formula
+``v(x) = v_a + (x − x_a)(v_b − v_a)/(x_b − x_a)``, with the ring's wrap); the image of a real simulation must
+hold exactly that field, and legends/colour bars must not overlap any axes' data area (pixel boxes after an Agg
+draw).
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+from stabtools import mixed_ring, simulate
+from stabtools.plotting.simulation import (
+    MIN_SPEED_RANGE,
+    space_time_grid_plot,
+    space_time_plot,
+    speed_field,
+)
+
+
+def _two_vehicle_result(collision_time=None):
+    # Ring of 100 m; vehicle 0 at 10 m (4 m/s), vehicle 1 at 60 m (8 m/s); at t = 1 s both moved by 50 m
+    # (vehicle 1 is past the wrap: 110 m ≡ 10 m).
+    ring = SimpleNamespace(length=100.0, labels=("HDV", "attacked ACC"))
+    position = np.array([[[10.0, 60.0], [60.0, 110.0]]])
+    speed = np.array([[[4.0, 8.0], [4.0, 8.0]]])
+    collided = np.array([collision_time is not None])
+    return SimpleNamespace(rings=(ring,), times=np.array([0.0, 1.0]), position=position, speed=speed,
+                           collided=collided, collision_time=np.array([np.nan if collision_time is None
+                                                                       else collision_time]),
+                           collisions=(), batch=1)
+
+
+def test_speed_field_interpolates_linearly_between_vehicles_across_the_wrap():
+    t, x, field = speed_field(_two_vehicle_result(), cells=20)   # cell centres 2.5, 7.5, …, 97.5 m
+    np.testing.assert_allclose(x, np.arange(20) * 5.0 + 2.5)
+    # t = 0: 10 m → 4 m/s, 60 m → 8 m/s.  x = 37.5 (cell 7): 27.5/50 of the way from 4 to 8 → 6.2;
+    # x = 87.5 (cell 17): 27.5/50 from 8 (at 60) to 4 (at 110) → 5.8; x = 2.5 (cell 0, ≡ 102.5 m): 42.5/50
+    # from 8 to 4 → 4.6.
+    assert field[0, 7] == pytest.approx(6.2)
+    assert field[0, 17] == pytest.approx(5.8)
+    assert field[0, 0] == pytest.approx(4.6)
+    # t = 1: vehicle 0 at 60 m (4 m/s), vehicle 1 at 10 m (8 m/s): x = 37.5 → 8 − 27.5/50·4 = 5.8,
+    # x = 12.5 (cell 2) → 8 − 2.5/50·4 = 7.8.
+    assert field[1, 7] == pytest.approx(5.8)
+    assert field[1, 2] == pytest.approx(7.8)
+
+
+def test_speed_field_stops_at_the_collision():
+    _, _, field = speed_field(_two_vehicle_result(collision_time=0.5), cells=10)
+    assert np.isfinite(field[0]).all() and np.isnan(field[1]).all()
+
+
+def test_speed_field_refuses_results_without_trajectories():
+    res = _two_vehicle_result()
+    with pytest.raises(ValueError, match="cells"):
+        speed_field(res, cells=1)
+    res.position = None
+    with pytest.raises(ValueError, match="record_every"):
+        speed_field(res)
+
+
+@pytest.fixture(scope="module")
+def batch():
+    # Two rings of the paper's layout (every 5th vehicle an ACC), one short enough to form waves.
+    return simulate([mixed_ring(20, 600.0, acc_every=5), mixed_ring(20, 800.0, acc_every=5)], duration=40.0,
+                    record_every=1.0)
+
+
+def _boxes_overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_space_time_plot_image_is_the_speed_field_with_a_colour_bar(batch):
+    fig = space_time_plot(batch, scenario=1, cells=120)
+    ax = fig.axes[0]
+    (img,) = ax.images
+    _, _, field = speed_field(batch, scenario=1, cells=120)
+    np.testing.assert_array_equal(np.asarray(img.get_array()), field.T)
+    lo, hi = img.get_clim()
+    v = batch.speed[1]
+    want_lo, want_hi = float(v.min()), float(v.max())
+    if want_hi - want_lo < MIN_SPEED_RANGE:   # widened about the middle (documented)
+        mid = 0.5 * (want_lo + want_hi)
+        want_lo, want_hi = mid - 1.0, mid + 1.0
+    assert (lo, hi) == pytest.approx((want_lo, want_hi))
+    assert len(fig.axes) == 2 and fig.axes[1].get_ylabel() == "speed [m/s]"
+
+
+def test_lines_style_draws_one_trajectory_per_vehicle(batch):
+    fig = space_time_plot(batch, style="lines")
+    ax = fig.axes[0]
+    drawn = [ln for ln in ax.get_lines() if len(ln.get_xdata())]
+    assert len(drawn) == batch.rings[0].size and not ax.images
+    with pytest.raises(ValueError, match="style"):
+        space_time_plot(batch, style="dots")
+
+
+def test_grid_has_one_colour_scale_and_keeps_legend_and_colour_bar_off_the_data(batch):
+    fig = space_time_grid_plot(batch, ["600 m", "800 m"], title="t", overlay=("ACC",))
+    FigureCanvasAgg(fig).draw()
+    panels = [a for a in fig.axes if a.images]
+    assert len(panels) == 2
+    assert panels[0].images[0].get_clim() == panels[1].images[0].get_clim()
+    assert panels[0].get_ylim() == (0.0, 600.0) and panels[1].get_ylim() == (0.0, 800.0)
+    boxes = [a.get_window_extent() for a in panels]
+    others = [a.get_window_extent() for a in fig.axes if a not in panels]   # the colour bar
+    assert len(others) == 1
+    for leg in fig.legends:
+        others.append(leg.get_window_extent())
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["ACC trajectory"]
+    for box in boxes:
+        assert not any(_boxes_overlap(box, o) for o in others)
+    with pytest.raises(ValueError, match="labels"):
+        space_time_grid_plot(batch, ["only one"])
