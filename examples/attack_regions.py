@@ -120,9 +120,9 @@ def main(argv=None) -> dict:
     stealth = worstcase.stealthiest_attack(ovrv, "type2", SPEED, OVRV_BOX, target=OVRV_STEALTH_TARGET)
     c1, c2 = _centres(*OVRV_BOX["delta1"], n2), _centres(*OVRV_BOX["delta2"], n2)
     grid = regions.attacked_lambda2_grid(ovrv, "type2", SPEED, delta1=c1[None, :], delta2=c2[:, None])
-    trace = worstcase.trace_boundary(ovrv, "type2", SPEED, OVRV_BOX, n_points=n_trace)
+    trace = worstcase.trace_boundary(ovrv, "type2", SPEED, OVRV_BOX, n_grid=n_trace)
     trace_theta = worstcase.trace_boundary(ovrv, "type2", SPEED, OVRV_BOX, level="degrading",
-                                           n_points=n_trace)
+                                           n_grid=n_trace)
     # closed forms: λ̂2 = 0 is the line δ1 = τ²k1/2 + τk2(1 + δ2) − 1 (eq. 4.5 / 4.14); θ = 0 is eq. 4.16
     ok, okt = trace.inside, trace_theta.inside
     dev = float(np.max(np.abs(trace.delta1[ok] - cf.lambda2_type2_zero_delta1(trace.delta2[ok]))))
@@ -169,7 +169,7 @@ def main(argv=None) -> dict:
     degrad_i = regions.type2_region(idm, IDM_SPEED, box_i, n_grid=n2, kind="degrading")
     worst_i = worstcase.worst_attack(idm, "type2", IDM_SPEED, IDM_BOX)
     stealth_i = worstcase.stealthiest_attack(idm, "type2", IDM_SPEED, IDM_BOX)
-    trace_i = worstcase.trace_boundary(idm, "type2", IDM_SPEED, IDM_BOX, n_points=n_trace)
+    trace_i = worstcase.trace_boundary(idm, "type2", IDM_SPEED, IDM_BOX, n_grid=n_trace)
     c1, c2 = _centres(*IDM_BOX["delta1"], n2), _centres(*IDM_BOX["delta2"], n2)
     grid_i = regions.attacked_lambda2_grid(idm, "type2", IDM_SPEED, delta1=c1[None, :], delta2=c2[:, None])
     fig = type2_heatmap_plot(grid_i, [destab_i, degrad_i],

@@ -266,7 +266,7 @@ def test_theta_is_exactly_proportional_to_the_degrading_lambda2_difference():
 
 def test_trace_lambda2_zero_matches_eq_4_5():
     box = {"delta1": (-0.9, 1.0), "delta2": (-0.9, 1.0)}
-    tr = trace_boundary(ovrv(), "type2", 15.0, box, n_points=200)
+    tr = trace_boundary(ovrv(), "type2", 15.0, box, n_grid=200)
     exact = (K1 * (1 + tr.delta1) - (TAU * K1) ** 2 / 2) / (TAU * K1 * K2) - 1  # λ̂2 = 0 from eq. 4.5
     inside = (exact >= -0.9) & (exact <= 1.0)
     np.testing.assert_array_equal(tr.inside, inside)
@@ -278,7 +278,7 @@ def test_trace_lambda2_zero_matches_eq_4_5():
 
 def test_trace_degrading_matches_theta_zero():
     tr = trace_boundary(ovrv(), "type2", 15.0, {"delta1": (-0.9, 1.0), "delta2": (-0.9, 1.0)},
-                        level="degrading", n_points=200)
+                        level="degrading", n_grid=200)
     d1 = tr.delta1
     exact = (2 * d1**2 - (TAU**2 * K1 + 2 * TAU * K2 - 4) * d1) / (2 * TAU * K2 * (1 + d1))  # θ = 0, eq. 4.16
     inside = (exact >= -0.9) & (exact <= 1.0)
@@ -291,7 +291,7 @@ def test_trace_degrading_matches_theta_zero():
 def test_trace_idm_against_dense_grid_sign_changes(level):
     # reference: for each traced δ1, the sign change of λ̂2 − c along a fine δ2 grid (numpy via betas)
     speed, box = 15.0, {"delta1": (-0.3, 0.3), "delta2": (-0.95, 1.0)}
-    tr = trace_boundary(idm(), "type2", speed, box, level=level, n_points=40)
+    tr = trace_boundary(idm(), "type2", speed, box, level=level, n_grid=40)
     assert tr.inside.sum() >= 10
     d2 = np.linspace(-0.95, 1.0, 3901)
     for d1, got in zip(tr.delta1[tr.inside], tr.delta2[tr.inside], strict=True):

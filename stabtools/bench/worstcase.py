@@ -85,13 +85,13 @@ def benchmark(repeats: int = 30) -> dict:
     ovrv_wall, ovrv_cpu = _medians(lambda i: wc.worst_attack(acc, "type1", speed + 0.1 * (i + 1), box1), n_calls)
 
     box = {"delta1": (-0.9, 1.0), "delta2": (-0.9, 1.0)}
-    wc.trace_boundary(acc, "type2", 15.0, box, n_points=5)
+    wc.trace_boundary(acc, "type2", 15.0, box, n_grid=5)
     t0 = time.perf_counter()
-    wc.trace_boundary(acc, "type2", 15.0, box, n_points=200)
+    wc.trace_boundary(acc, "type2", 15.0, box, n_grid=200)
     trace = time.perf_counter() - t0
-    wc.trace_boundary(hdv, "type2", 15.0, bounds, n_points=5)
+    wc.trace_boundary(hdv, "type2", 15.0, bounds, n_grid=5)
     t0 = time.perf_counter()
-    wc.trace_boundary(hdv, "type2", 15.0, bounds, n_points=200)
+    wc.trace_boundary(hdv, "type2", 15.0, bounds, n_grid=200)
     trace_idm = time.perf_counter() - t0
     return {
         "worstcase.build_s": build,

@@ -13,6 +13,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
+from stabtools.core.deprecation import renamed_keywords
+
 __all__ = ["lambda2_type1_plot", "type2_heatmap_plot", "lambda2_heatmap_plot", "region_plot", "attack_point_plot",
            "comparison_bar_plot", "boundary_trace_plot", "budget_curve_plot"]
 
@@ -23,9 +25,9 @@ def _as_list(x):
     return list(x) if isinstance(x, list | tuple) else [x]
 
 
-def _axes(ax, n, figsize):
+def _axes(ax, n, figsize, layout=None):
     if ax is None:
-        fig = Figure(figsize=figsize)
+        fig = Figure(figsize=figsize, layout=layout)
         axes = fig.subplots(1, n, squeeze=False)
         return fig, list(axes[0])
     axes = _as_list(ax) if not hasattr(ax, "plot") else [ax]
@@ -125,26 +127,19 @@ def type2_heatmap_plot(
     d1, d2 = np.broadcast_arrays(np.asarray(grid.deltas["delta1"]), np.asarray(grid.deltas["delta2"]))
     panels = [(np.asarray(grid.lambda2, dtype=float), r"$\hat\lambda_2$"),
               (np.asarray(grid.degradation if second is None else second, dtype=float), second_label)]
-    fig, axes = _axes(ax, 2, (11.0, 4.4))
-    styles = {"destabilizing": "-", "degrading": "--"}
+    fig, axes = _axes(ax, 2, (11.0, 4.6), layout="constrained")
     for a, (z, label) in zip(axes, panels, strict=True):
         finite = z[np.isfinite(z)]
         lim = float(np.max(np.abs(finite))) if finite.size else 1.0
         mesh = a.pcolormesh(d1, d2, z, cmap=cmap, vmin=-lim, vmax=lim, shading="nearest")
         fig.colorbar(mesh, ax=a, label=label)
-        for r in _as_list(regions):
-            for b in r.boundaries:
-                pts = np.asarray(b.points)
-                a.plot(pts[:, 0], pts[:, 1], color="k", ls=styles.get(r.kind, "-"), lw=1.3)
-        for i, (name, (x, y)) in enumerate((points or {}).items()):
-            a.plot([x], [y], marker="*os^D"[i % 5], ms=11, color=f"C{(i + 2) % 10}", mec="k", ls="none",
-                   label=name)
-        if points:
-            a.legend(loc="best", fontsize=8)
+        _draw_boundaries(a, regions)
+        _mark_points(a, points, legend=False)
         a.set_xlabel(r"$\delta_1$ [-]")
         a.set_ylabel(r"$\delta_2$ [-]")
         a.set_title(f"{label} ({grid.model}, v = {grid.speed:g} m/s)")
-    fig.tight_layout()
+    if points:
+        _legend_outside(fig, axes[0], ncol=len(points))
     return fig
 
 
@@ -173,7 +168,7 @@ def lambda2_heatmap_plot(grid, regions=None, *, points: Mapping[str, Sequence[fl
     if len(names) != 2:
         raise ValueError(f"a heat map needs two attack gains; this grid has {len(names)}: {', '.join(names)}")
     d1, d2 = np.broadcast_arrays(np.asarray(grid.deltas[names[0]]), np.asarray(grid.deltas[names[1]]))
-    fig, (a,) = _axes(ax, 1, (5.6, 4.4))
+    fig, (a,) = _axes(ax, 1, (5.6, 4.6), layout="constrained")
     z = np.asarray(grid.lambda2, dtype=float)
     finite = z[np.isfinite(z)]
     lim = float(np.max(np.abs(finite))) if finite.size else 1.0
@@ -195,23 +190,56 @@ def _draw_boundaries(a, regions):
             a.plot(pts[:, 0], pts[:, 1], color="k", ls=styles.get(r.kind, "-"), lw=1.3)
 
 
-def _mark_points(a, points):
-    for i, (name, xy) in enumerate((points or {}).items()):
+#: Margin kept between a marked point and the axes' edge, as a fraction of the axis span (a marker of
+#: ``ms=11`` on a 4-inch axis is about 2 % of it wide, so 5 % keeps the whole marker inside).
+POINT_MARGIN = 0.05
+
+
+def _pad_to_points(a, points, margin: float = POINT_MARGIN):
+    """Widen the axes' limits so every point sits at least ``margin`` of the span inside them."""
+    for get, set_, k in ((a.get_xlim, a.set_xlim, 0), (a.get_ylim, a.set_ylim, 1)):
+        lo, hi = get()
+        pad = margin * (hi - lo)
+        vals = [float(xy[k]) for xy in points.values() if np.isfinite(xy[k])]
+        if vals:
+            set_(min(lo, min(vals) - pad), max(hi, max(vals) + pad))
+
+
+def _legend_outside(fig, a, ncol: int):
+    """The axes' labelled artists in a legend outside the data area: below the figure's axes under a
+    constrained layout, else below the caller's axes (under its x label)."""
+    handles, labels = a.get_legend_handles_labels()
+    if not handles:
+        return
+    if fig.get_layout_engine() is not None:
+        fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=8, frameon=False)
+    else:
+        a.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=ncol, fontsize=8,
+                 frameon=False)
+
+
+def _mark_points(a, points, legend: bool = True):
+    """Mark labelled ``(x, y)`` points (star, circle, …) inside the axes; their legend outside the data."""
+    points = points or {}
+    for i, (name, xy) in enumerate(points.items()):
         a.plot([xy[0]], [xy[1]], marker="*os^D"[i % 5], ms=11, color=f"C{(i + 2) % 10}", mec="k", ls="none",
-               label=name, clip_on=False, zorder=6)
+               label=name, zorder=6)
     if points:
-        a.legend(loc="best", fontsize=8)
+        _pad_to_points(a, points)
+        if legend:
+            _legend_outside(a.figure, a, ncol=len(points))
 
 
-def region_plot(region, *, resolution: int = 201, ax=None) -> Figure:
+@renamed_keywords(resolution="n_grid")
+def region_plot(region, *, n_grid: int = 201, ax=None) -> Figure:
     """An attack region over its bound box: intervals (1-D) or a membership image and boundaries (2-D).
 
     Parameters
     ----------
     region : Region
         A Type I (one gain) or Type II (two gains) region.
-    resolution : int, default 201
-        Points per axis of the 2-D membership image (or of the 1-D criterion curve).
+    n_grid : int, default 201
+        Points per axis of the 2-D membership image (``resolution=`` before 0.2, deprecated).
     ax : matplotlib.axes.Axes, optional
         Axes to draw on (default: a new figure).
 
@@ -239,8 +267,8 @@ def region_plot(region, *, resolution: int = 201, ax=None) -> Figure:
     else:
         (lo2, hi2), = rest[:1]
         if region._constraints is not None:
-            x = np.linspace(lo, hi, resolution)
-            y = np.linspace(lo2, hi2, resolution)
+            x = np.linspace(lo, hi, n_grid)
+            y = np.linspace(lo2, hi2, n_grid)
             xx, yy = np.meshgrid(x, y)
             inside = region.contains(np.stack([xx, yy], axis=-1))
             a.pcolormesh(xx, yy, inside.astype(float), cmap="Reds", vmin=0.0, vmax=2.5, shading="nearest")

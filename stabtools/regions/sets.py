@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from stabtools.core.deprecation import renamed_keywords
 from stabtools.core.display import html_table
 from stabtools.core.errors import ParameterError
 from stabtools.core.jsonio import jsonable
@@ -201,7 +202,8 @@ class Region:
             rows.append(("boundary curves", len(self.boundaries)))
         return html_table(f"{self.kind} {self.attack} region ({', '.join(self.variables)})", rows, digits=6)
 
-    def plot(self, ax=None, *, resolution: int = 201):
+    @renamed_keywords(resolution="n_grid")
+    def plot(self, ax=None, *, n_grid: int = 201):
         """The region over its bound box: shaded intervals (Type I) or a membership image with boundaries.
 
         Drawn by :func:`stabtools.plotting.regions.region_plot`.
@@ -210,8 +212,8 @@ class Region:
         ----------
         ax : matplotlib.axes.Axes, optional
             Axes to draw the region on (default: a new figure).
-        resolution : int, default 201
-            Points per axis of the 2-D membership image.
+        n_grid : int, default 201
+            Points per axis of the 2-D membership image (``resolution=`` before 0.2, deprecated).
 
         Returns
         -------
@@ -227,7 +229,7 @@ class Region:
         """
         from stabtools.plotting.regions import region_plot
 
-        fig = region_plot(self, resolution=resolution, ax=ax)
+        fig = region_plot(self, n_grid=n_grid, ax=ax)
         return ax if ax is not None else fig.axes[0]
 
     def _repr_markdown_(self) -> str:

@@ -341,7 +341,7 @@ def _section_worst_case(ctx: ReportContext) -> Section:
                             f"Smallest bound for which an admissible destabilising `{name}` attack exists."))
         if att.kind == "type2":
             for level in ("lambda2", "degrading"):
-                tr = trace_boundary(acc, "type2", speed, bounds, level=level, n_points=cfg.boundary_points)
+                tr = trace_boundary(acc, "type2", speed, bounds, level=level, n_grid=cfg.boundary_points)
                 entry[f"boundary_{level}"] = tr.to_dict()
                 if _is_paper_ovrv(acc):
                     from stabtools.linear.closedforms import lambda2_type2_zero_delta1, theta_zero_delta2

@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from stabtools.core.deprecation import renamed_keywords
 from stabtools.core.errors import EquilibriumError, ParameterError
 from stabtools.linear.criteria import rdc_mask
 from stabtools.models.laws import CarFollowingModel
@@ -24,6 +25,7 @@ from stabtools.regions.worstcase.results import BoundaryTrace, BudgetCurve
 __all__ = ["trace_boundary", "minimal_budget"]
 
 
+@renamed_keywords(n_points="n_grid")
 def trace_boundary(
     model: CarFollowingModel,
     attack: str = "type2",
@@ -31,7 +33,7 @@ def trace_boundary(
     bounds: Mapping[str, Sequence[float]] | None = None,
     *,
     level: str = "lambda2",
-    n_points: int = 200,
+    n_grid: int = 200,
     rdc_margin: float = 1e-6,
     params: Mapping[str, float] | None = None,
 ) -> BoundaryTrace:
@@ -56,8 +58,8 @@ def trace_boundary(
     bounds : mapping
         ``{"delta1": (lo, hi), "delta2": (lo, hi)}``; default ``(-0.5, 0.5)`` each.
     level : {"lambda2", "degrading"}
-    n_points : int
-        Number of ``δ1`` values (≥ 2).
+    n_grid : int
+        Number of ``δ1`` values (≥ 2) of the sweep grid (``n_points=`` before 0.2, deprecated).
     model, attack, speed, rdc_margin, params
         As for :func:`~stabtools.regions.worstcase.worst_attack` (``attack`` must be ``"type2"``).
 
@@ -70,9 +72,9 @@ def trace_boundary(
         raise ParameterError(f"trace_boundary needs a two-gain attack (type2). Got '{attack}' instead.")
     if level not in ("lambda2", "degrading"):
         raise ParameterError(f"unknown level '{level}'; choose from lambda2, degrading")
-    n = int(n_points)
+    n = int(n_grid)
     if n < 2:
-        raise ParameterError(f"The 'n_points' parameter must be >= 2. Got {n_points!r} instead.")
+        raise ParameterError(f"The 'n_grid' parameter must be >= 2. Got {n_grid!r} instead.")
     bounds = bounds if bounds is not None else {"delta1": (-0.5, 0.5), "delta2": (-0.5, 0.5)}
     su = pb._setup(model, attack, speed, bounds, rdc_margin, params)
     v, lo, hi, q = su.speed, su.lo, su.hi, su.q
