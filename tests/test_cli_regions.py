@@ -45,7 +45,7 @@ def test_type2_json_and_plot(capsys, tmp_path):
         (["--attack", "type2", "--bounds", "delta1=0.5:0.2"], "lo <= hi"),
         (["--attack", "type1", "--bounds", "delta1=0:1"], "does not apply"),
         (["--attack", "type1", "--bounds", "delta=0"], "malformed --bounds"),
-        (["--attack", "type7"], "unknown attack 'type7'"),
+        (["--attack", "type7"], "invalid choice: 'type7'"),  # argparse: the choices are enumerated
     ],
 )
 def test_bad_bounds(argv, message, capsys):

@@ -26,7 +26,7 @@ DEFAULT_BOUNDS = {"delta": (-0.5, 1.0), "delta1": (-0.99, 1.0), "delta2": (-0.99
 
 def add_arguments(parser) -> None:
     add_model_arguments(parser)
-    parser.add_argument("--attack", required=True, help="type1, type2 or combined")
+    parser.add_argument("--attack", required=True, choices=ATTACK_CHOICES, help="attack class")
     parser.add_argument("--speed", type=finite_float, default=15.0, help="equilibrium speed [m/s] (default 15)")
     parser.add_argument("--bounds", action="append", metavar="GAIN=LO:HI",
                         help="bound box of one gain, e.g. delta1=-0.3:0.8 (repeatable; defaults: delta -0.5:1, "
@@ -143,8 +143,6 @@ def run(args) -> int:
     from stabtools.core.limits import check_grid
 
     limits = limits_from_args(args)
-    if args.attack not in ATTACK_CHOICES:
-        raise ParameterError(f"unknown attack '{args.attack[:40]}'; choose from {', '.join(ATTACK_CHOICES)}")
     if args.n_grid is not None and args.attack in ("type1", "type2"):
         check_grid("--n-grid", args.n_grid, dimensions=1 if args.attack == "type1" else 2, limits=limits)
     if not (args.rdc_margin >= 0):
