@@ -49,7 +49,7 @@ def one_error_line(code, err):
     (["report", "--out", "/proc/stabtools-x"], "cannot write in '/proc'"),
     (["simulate", "--max-memory", "1k"], "limit 1 KiB (--max-memory)"),
     (["simulate", "--limit", "max_stepz=3"], "unknown limit 'max_stepz'"),
-    (["bench", "--only", "nope"], "--only: unknown area 'nope'"),
+    (["bench", "--only", "nope"], "argument --only: invalid choice: 'nope'"),
     (["analyze", "--vehicles", "3"], "unrecognized arguments"),
 ])
 def test_issue_examples_one_line_exit_2(argv, message, capsys):

@@ -7,12 +7,15 @@ from stabtools.core.errors import ParameterError
 
 HELP = "measure the toolbox's speed and memory figures (all in one run)"
 
+#: The benchmark areas, enumerated for ``--only`` without importing the benchmarks (numpy); the same tuple as
+#: :data:`stabtools.bench.run.AREAS` (tests/test_vocabulary.py checks).
+AREA_CHOICES = ("linear", "regions", "worstcase", "sim", "experiments", "report", "reliability", "sweep", "sumo")
+
 
 def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--only", action="append", metavar="AREA",
-                        help="restrict to an area (repeatable): linear, regions, worstcase, sim, experiments, "
-                             "report, reliability")
+    parser.add_argument("--only", action="append", choices=AREA_CHOICES, metavar="AREA",
+                        help="restrict to an area (repeatable): " + ", ".join(AREA_CHOICES))
     parser.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
 
 
