@@ -14,9 +14,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from stabtools import studies as ex
 from stabtools.core.errors import ParameterError, StabilityWarning
 from stabtools.sim.api import InitialCondition
-from stabtools import studies as ex
 
 SMALL = {"n_vehicles": 10, "length": 350.0}  # (350 − 10·5)/10 = 30 m gaps, as §5.1
 
@@ -171,7 +171,8 @@ def test_sensitivity_structure_and_reference():
     sens = ex.sensitivity((0.0, 0.1), (0.0, 0.1), horizons=((40.0, 10.0), (80.0, 20.0)), dts=(0.1, 0.05),
                           reference=(80.0, 0.1, "euler"), layout=SMALL)
     assert len(sens.cases) == 8 and sens.cases[sens.reference] == {"duration": 80.0, "warmup": 20.0,
-                                                                    "dt": 0.1, "scheme": "euler"}
+                                                                    "dt": 0.1, "scheme": "euler",
+                                                                    "perturbed_vehicle": 0}
     assert sens.collision_time.shape == (8, 2) and sens.risk_ratio.shape == (8, 2, 6)
     ref = sens.risk_ratio_shift[sens.reference]
     assert np.all((ref == 0) | np.isnan(ref))
@@ -179,6 +180,46 @@ def test_sensitivity_structure_and_reference():
     assert len(js["max_abs_shift"]["risk_ratio_points"]) == 2
     with pytest.raises(ParameterError, match="'reference' parameter"):
         ex.sensitivity((0.0,), (0.0,), horizons=((10.0, 0.0),), dts=(0.1,), schemes=("euler",), layout=SMALL)
+
+
+def test_alternative_vehicles_one_per_other_class():
+    # The §5.1 layout: ACCs every 5th vehicle (4, 9, …), every 2nd ACC attacked (read from the ring itself).
+    ring = ex.paper_ring("type1", {"delta": 0.0}, layout=SMALL)
+    acc = [i for i, lab in enumerate(ring.labels) if lab != "HDV"]
+    att = [i for i, lab in enumerate(ring.labels) if lab == "attacked ACC"]
+    alt = ex.alternative_vehicles(0, acc, att, 10)
+    assert len(alt) == 2 and {ring.labels[i] for i in alt} == {"ACC", "attacked ACC"}
+    assert all(i == min(j for j in range(10) if ring.labels[j] == ring.labels[i]) for i in alt)  # first of each
+    # from an ACC, the alternatives are the next HDV and the next attacked ACC
+    back = ex.alternative_vehicles(alt[0], acc, att, 10)
+    assert {ring.labels[i] for i in back} == {"HDV", ring.labels[alt[1]]}
+    with pytest.raises(ParameterError, match="'vehicle' parameter"):
+        ex.alternative_vehicles(10, acc, att, 10)
+
+
+def test_sensitivity_moves_the_perturbation():
+    ic = InitialCondition(kind="uniform", dip=1.0, dip_vehicle=0)
+    sens = ex.sensitivity((0.0, 0.1), (0.0,), horizons=((40.0, 10.0),), dts=(0.1,), schemes=("euler",),
+                          reference=(40.0, 0.1, "euler"), layout=SMALL, initial=ic, perturbed_vehicles=(4,))
+    assert [c["perturbed_vehicle"] for c in sens.cases] == [0, 4] and sens.reference == 0
+    assert sens.vehicle_pairs() == [(0, 1)]
+    # an independent run with the dip on vehicle 4 gives the moved case's numbers
+    from stabtools.sim.api import simulate
+
+    rings = [ex.paper_ring("type1", {"delta": d}, layout=SMALL) for d in (0.0, 0.1)]
+    alone = simulate(rings, duration=40.0, dt=0.1, initial=InitialCondition(kind="uniform", dip=1.0,
+                                                                            dip_vehicle=4),
+                     warmup=10.0, stats_every=None, check_dt=False)
+    np.testing.assert_array_equal(sens.risk_ratio[1], alone.risk_ratio()[:1])
+    np.testing.assert_array_equal(sens.collision_time[1], alone.collision_time)
+    assert json.loads(json.dumps(sens.to_json()))["vehicle_pairs"] == [[0, 1]]
+    with pytest.raises(ParameterError, match="'perturbed_vehicles' parameter"):
+        ex.sensitivity((0.0,), (0.0,), horizons=((40.0, 10.0),), dts=(0.1,), schemes=("euler",),
+                       reference=(40.0, 0.1, "euler"), layout=SMALL, initial=ic, perturbed_vehicles=(10,))
+    with pytest.raises(ParameterError, match="'perturbed_vehicles' parameter needs"):
+        ex.sensitivity((0.0,), (0.0,), horizons=((40.0, 10.0),), dts=(0.1,), schemes=("euler",),
+                       reference=(40.0, 0.1, "euler"), layout=SMALL, initial=InitialCondition(kind="uniform"),
+                       perturbed_vehicles=(4,))
 
 
 # -- paper size (slow) ---------------------------------------------------------------------------------------

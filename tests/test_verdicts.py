@@ -155,3 +155,58 @@ def test_energy_change_verdict_flips_with_the_sign_of_the_changes():
     assert "change" in mixed and "1 of 2 settings raise it" in mixed
     assert "unchanged" in f({"a": 0.0}, what="X", model="m")
     assert "no energy figure" in f({}, what="X", model="m")
+
+
+# -- re-examined claims (issue 9 item 4) and the moved perturbation (item 6) --------------------------------
+
+
+def test_ordered_claim_flips():
+    shown = ["a", "b", "c"]
+    ok, text = V.ordered_claim([0, 1, 2], [0, 1, 2], shown, increasing=True, label="δ", measure="m")
+    assert ok is True and "rises strictly with δ" in text and "δ = +1.00: b" in text
+    ok, text = V.ordered_claim([0, 1, 2], [0, 2, 1], shown, increasing=True, label="δ", measure="m")
+    assert ok is False and "δ = +1.00 → +2.00 gives b → c" in text
+    assert V.ordered_claim([0, 1, 2], [2, 1, 0], shown, increasing=False, label="δ", measure="m")[0] is True
+    # a tie is not a strict rise
+    assert V.ordered_claim([0, 1], [1, 1], shown[:2], increasing=True, label="δ", measure="m")[0] is False
+    # grouped by a fixed other gain: one failing group of two
+    ok, text = V.ordered_claim([0, 1, 0, 1], [0, 1, 1, 0], ["w", "x", "y", "z"], increasing=True, label="δ1",
+                               measure="m", other=[0, 0, 1, 1], other_label="δ2")
+    assert ok is False and "fails at 1 of 2" in text and "at δ2 = +1.00" in text
+    assert V.ordered_claim([0, 1], [0, float("nan")], shown[:2], increasing=True, label="δ",
+                           measure="m")[0] is None
+    assert V.ordered_claim([0, 1], [0, 1], shown[:2], increasing=True, label="δ1", measure="m", other=[0, 1],
+                           other_label="δ2")[0] is None
+
+
+def test_rank_order_text_flips():
+    from stabtools.studies.claims import kendall_tau
+
+    ok, text = V.rank_order_text(kendall_tau([1, 2, 3], [10, 20, 30]), label_a="λ2", label_b="g")
+    assert ok is True and "alike" in text and "τ = +1.000" in text
+    ok, text = V.rank_order_text(kendall_tau([1, 2, 3], [10, 30, 20]), label_a="λ2", label_b="g")
+    assert ok is False and "1 pairs oppositely" in text and "2 concordant, 1 discordant" in text
+    assert V.rank_order_text(kendall_tau([1, 1], [2, 3]), label_a="λ2", label_b="g")[0] is None
+
+
+def test_perturbed_vehicle_verdict_flips():
+    nan = float("nan")
+    changed, text = V.perturbed_vehicle_verdict("vehicle 0, an HDV", "vehicle 4, an unattacked ACC",
+                                                [0.0, 0.1], [nan, 280.0], [300.0, 250.0], horizon=1800.0,
+                                                base_pr=0.5, alt_pr=0.7)
+    assert changed and "changes for δ = +0.00 (none → 300 s)" in text and "move by -30 s" in text
+    assert "from 0.5 % to 0.7 %" in text
+    same, text = V.perturbed_vehicle_verdict("vehicle 0, an HDV", "vehicle 4, an unattacked ACC",
+                                             [0.0, 0.1], [nan, 280.0], [nan, 290.0], horizon=1800.0)
+    assert not same and "every δ is the same" in text and "move by +10 s" in text
+
+
+def test_sweep_monotone_flips():
+    ok, text = V.sweep_monotone([0, 1, 2, 3], [1, 2, 3, 4], increasing=True, label="δ", ylabel="g")
+    assert ok is True and "at all 4 sweep points, from 1 (δ = 0) to 4 (δ = 3)" in text
+    ok, text = V.sweep_monotone([0, 1, 2, 3, 4], [1, 3, 2, 1, 5], increasing=True, label="δ", ylabel="g")
+    assert ok is False and "δ = 1 → 3 gives 3 → 1" in text  # one maximal wrong-way stretch
+    assert V.sweep_monotone([0, 1, 2], [3, 2, 1], increasing=False, label="δ", ylabel="g")[0] is True
+    ok, text = V.sweep_monotone([0, 1, 2], [1, float("nan"), 2], increasing=True, label="δ", ylabel="g")
+    assert ok is True and "1 sweep points without a value skipped" in text
+    assert V.sweep_monotone([0, 1], [1, float("nan")], increasing=True, label="δ", ylabel="g")[0] is None

@@ -21,7 +21,7 @@ from stabtools.sim.api import InitialCondition, PiecewiseUniformSchedule, simula
 from stabtools.studies.fundamental import type1_fundamental_diagrams, type2_fundamental_diagrams
 from stabtools.studies.trajectories import type1_trajectories, type2_trajectories
 from stabtools.studies.ttc import PAPER_TABLE2, ttc_table
-from stabtools.studies.unstated import sensitivity
+from stabtools.studies.unstated import alternative_vehicles, sensitivity
 from stabtools.studies.validation import stable_reference_rings, validate_growth
 
 __all__ = ["SECTIONS", "initial_condition", "ring_factory"]
@@ -330,30 +330,57 @@ def _sensitivity_block(ctx) -> Section:
         return Section("Sensitivity to the unstated choices", (Text("No Type I simulation in this spec."),))
     short = min(300.0, sim.duration)
     horizons = ((short, min(100.0, 0.5 * short)), (max(1800.0, sim.duration), max(300.0, sim.warmup)))
+    r = spec.ring
+    pert = sim.perturbation
+    moved = (alternative_vehicles(pert.vehicle, r.acc_indices, r.attacked_indices, r.vehicles)
+             if pert.kind == "speed_dip" else ())
     sens = sensitivity([s["delta"] for s in att.settings], [s["delta"] for s in ttc_att.settings],
                        horizons=horizons, reference=(horizons[0][0] if sim.duration <= short else horizons[1][0],
                                                      0.1, "euler"),
                        initial=initial_condition(spec), seed=sim.seed, layout=ring_factory(spec, att),
-                       v_max=spec.ring.speed_limit)
+                       v_max=spec.ring.speed_limit, perturbed_vehicles=moved)
     ctx.summary["sensitivity"] = sens.to_json()
+
+    def who(v):
+        return V.perturbed_vehicle_text(v, r.acc_indices, r.attacked_indices) if v is not None else "none"
+
+    def max_pr(c):
+        return float(np.nanmax(sens.risk_ratio[c])) if np.any(np.isfinite(sens.risk_ratio[c])) else None
+
     rows = []
     for c, case in enumerate(sens.cases):
         times = ", ".join(f"{d:+.2f}: {t:.0f} s" if np.isfinite(t) else f"{d:+.2f}: none"
                           for d, t in zip(sens.collision_deltas, sens.collision_time[c], strict=True))
-        rows.append((case["duration"], case["dt"], case["scheme"], times,
-                     float(np.nanmax(sens.risk_ratio[c])) if np.any(np.isfinite(sens.risk_ratio[c])) else None))
+        rows.append((case["duration"], case["dt"], case["scheme"], who(case["perturbed_vehicle"]), times,
+                     max_pr(c)))
+    vehicle_texts = []
+    for j, k in sens.vehicle_pairs():
+        _, text = V.perturbed_vehicle_verdict(
+            who(sens.cases[j]["perturbed_vehicle"]), who(sens.cases[k]["perturbed_vehicle"]),
+            list(sens.collision_deltas), sens.collision_time[j], sens.collision_time[k],
+            horizon=sens.cases[k]["duration"], base_pr=max_pr(j), alt_pr=max_pr(k))
+        vehicle_texts.append(text)
+    ctx.summary["sensitivity"]["perturbed_vehicle_verdicts"] = vehicle_texts
+    where = (f" The ACCs are vehicles {', '.join(map(str, r.acc_indices))} (attacked: "
+             f"{', '.join(map(str, r.attacked_indices))}); the rows with another perturbed vehicle move the "
+             f"{pert.amplitude:g} m/s speed dip from {who(pert.vehicle)}, to the first vehicle of each other "
+             "class. "
+             if moved else "")
     return Section("Sensitivity to the unstated choices", (
         Text("The same Type I runs at two horizons, two dt and both integration schemes: collision times ("
              f"{V.paper_fig('trajectory_type_I')} settings) and the largest p_r of the Table 2 sweep. The paper "
-             "states none of these choices. " + _sensitivity_verdict(sens)),
-        Table("sensitivity", ("horizon [s]", "dt [s]", "scheme", "collision time by δ", "max p_r [%]"),
+             "states none of these choices. " + _sensitivity_verdict(sens) + where + " ".join(vehicle_texts)),
+        Table("sensitivity", ("horizon [s]", "dt [s]", "scheme", "perturbed vehicle", "collision time by δ",
+                              "max p_r [%]"),
               tuple(rows), "Sensitivity of the simulated numbers."),
     ))
 
 
 def _sensitivity_verdict(sens) -> str:
-    """Which Fig. 6 δ change their collision outcome across the cases, from the sensitivity results."""
-    ct = np.asarray(sens.collision_time, dtype=float)
+    """Which Fig. 6 δ change their collision outcome across the horizon / dt / scheme cases (default vehicle)."""
+    default = sens.cases[sens.reference].get("perturbed_vehicle")
+    keep = [c for c, case in enumerate(sens.cases) if case.get("perturbed_vehicle") == default]
+    ct = np.asarray(sens.collision_time, dtype=float)[keep]
     col = np.isfinite(ct)
     changed = [d for k, d in enumerate(sens.collision_deltas) if col[:, k].any() and not col[:, k].all()]
     if not changed:

@@ -18,7 +18,8 @@ __all__ = [
     "PAPER_FIGURES", "paper_fig", "format_interval", "format_intervals", "exact_text", "formula_cell",
     "monotone", "grouped_monotone", "ring_lower_end_why", "degrading_lower_end_why", "collision_why",
     "capacity_sign_verdict", "rank_agreement", "equilibrium_gain_effect", "perturbed_vehicle_text",
-    "fit_agreement_text",
+    "fit_agreement_text", "ordered_claim", "rank_order_text", "perturbed_vehicle_verdict",
+    "sweep_monotone",
 ]
 
 #: The paper's figures, numbered by their order of ``\begin{figure}`` in the LaTeX (label → number).
@@ -428,3 +429,181 @@ def energy_change_verdict(changes: Mapping[str, float], *, what: str, model: str
     up = sum(v > 0 for v in vals.values())
     return (f"{what} change the ring's energy use per 100 km ({model}) from {lo:+.2f} % ({lo_k}) to "
             f"{hi:+.2f} % ({hi_k}): {up} of {len(vals)} settings raise it.")
+
+
+def ordered_claim(along, rank, shown: Sequence[str], *, increasing: bool, label: str, measure: str,
+                  other=None, other_label: str = "") -> tuple:
+    """Whether a rank (e.g. oscillation severity) rises (or falls) strictly along a gain, per fixed other gain.
+
+    Parameters
+    ----------
+    along : array_like
+        The swept gain of each setting.
+    rank : array_like
+        The ordinal measure the claim is judged by (higher: more of what the claim names); NaN: undefined.
+    shown : sequence of str
+        How each setting's measure is printed (e.g. ``"collision at 641 s"``).
+    increasing : bool
+        The claim's direction: ``rank`` rises with ``along``.
+    label, measure : str
+        Names of the gain and of the measure in the sentence.
+    other : array_like, optional
+        The gain held fixed (one group per value with two or more settings); None: one group.
+    other_label : str
+
+    Returns
+    -------
+    (bool or None, str)
+        The verdict (None when no group has two settings or a rank is undefined) and a sentence that lists,
+        for each group where the claim fails, the first violating pair and every value.
+    """
+    x = np.asarray(along, dtype=float)
+    r = np.asarray(rank, dtype=float)
+    o = np.zeros_like(x) if other is None else np.asarray(other, dtype=float)
+    groups, fails, undefined = 0, [], []
+    for v in np.unique(o):
+        sel = np.flatnonzero(o == v)
+        if len(sel) < 2:
+            continue
+        groups += 1
+        sel = sel[np.argsort(x[sel])]
+        values = ", ".join(f"{label} = {x[i]:+.2f}: {shown[i]}" for i in sel)
+        where = "" if other is None else f"at {other_label} = {v:+.2f}, "
+        if not np.all(np.isfinite(r[sel])):
+            undefined.append(f"{where}{measure} is not defined at every setting ({values})")
+            continue
+        d = np.diff(r[sel]) * (1 if increasing else -1)
+        if np.all(d > 0):
+            continue
+        j = int(np.argmax(d <= 0))
+        a, b = sel[j], sel[j + 1]
+        fails.append(f"{where}{label} = {x[a]:+.2f} → {x[b]:+.2f} gives {shown[a]} → {shown[b]} ({values})")
+    word = "rises" if increasing else "falls"
+    scope = "" if other is None else f" at {groups} fixed {other_label}"
+    if groups == 0:
+        return None, f"no two settings to compare along {label}"
+    if fails:
+        return False, (f"{measure} does not {word[:-1]} strictly with {label}{scope}: fails at {len(fails)} of "
+                       f"{groups}: " + "; ".join(fails + undefined))
+    if undefined:
+        return None, "; ".join(undefined)
+    return True, f"{measure} {word} strictly with {label}{scope if other is not None else ''}" + (
+        "" if other is not None else " (" + ", ".join(f"{label} = {x[i]:+.2f}: {shown[i]}"
+                                                      for i in np.argsort(x)) + ")")
+
+
+def rank_order_text(agreement, *, label_a: str, label_b: str) -> tuple:
+    """Whether two measures order the settings alike, from a Kendall τ-b and its pair counts.
+
+    Parameters
+    ----------
+    agreement : RankAgreement-like
+        Attributes ``tau``, ``concordant``, ``discordant``, ``ties``, ``pairs`` and ``agrees``
+        (:class:`stabtools.studies.claims.RankAgreement`).
+    label_a, label_b : str
+        Names of the two measures.
+
+    Returns
+    -------
+    (bool or None, str)
+        True: the same order for every pair both measures order (no discordant pair); False: some pair is
+        ordered the opposite way; None: no pair is ordered by both.
+    """
+    ag = agreement
+    if ag.agrees is None:
+        return None, f"{label_a} and {label_b} order no pair of settings ({ag.pairs} pairs, all tied)"
+    tau = f"Kendall τ = {ag.tau:+.3f}"
+    counts = (f"{ag.concordant} concordant, {ag.discordant} discordant, {ag.ties} tied of {ag.pairs} pairs")
+    if ag.agrees:
+        return True, f"{label_a} and {label_b} order the settings alike ({tau}; {counts})"
+    return False, f"{label_a} and {label_b} order {ag.discordant} pairs oppositely ({tau}; {counts})"
+
+
+def perturbed_vehicle_verdict(base_who: str, alt_who: str, deltas, base_times, alt_times, *, horizon: float,
+                              base_pr: float | None = None, alt_pr: float | None = None) -> tuple:
+    """What changes when another vehicle gets the initial perturbation: collision outcomes, times and p_r.
+
+    Parameters
+    ----------
+    base_who, alt_who : str
+        The two perturbed vehicles (e.g. ``"vehicle 0, an HDV"``).
+    deltas : sequence of float
+        Type I gains δ [1/s] of the runs.
+    base_times, alt_times : sequence of float
+        Collision times [s] with each perturbed vehicle (NaN: none within ``horizon``).
+    horizon : float
+        [s].
+    base_pr, alt_pr : float or None
+        Largest p_r [%] of the Table 2 sweep in each case.
+
+    Returns
+    -------
+    (bool, str)
+        True when some δ changes its collision outcome; the sentence with the outcomes and the time shifts.
+    """
+    b, a = np.asarray(base_times, dtype=float), np.asarray(alt_times, dtype=float)
+    cb, ca = np.isfinite(b), np.isfinite(a)
+    flips = [k for k in range(len(deltas)) if cb[k] != ca[k]]
+
+    def out(t):
+        return f"{t:.0f} s" if np.isfinite(t) else "none"
+
+    text = f"Over {horizon:g} s, with the perturbation on {alt_who}, instead of {base_who}: "
+    if flips:
+        text += ("the collision outcome changes for " + ", ".join(
+            f"δ = {deltas[k]:+.2f} ({out(b[k])} → {out(a[k])})" for k in flips))
+    else:
+        text += "the collision outcome of every δ is the same"
+    both = cb & ca
+    if np.any(both):
+        sh = a[both] - b[both]
+        text += (f"; collision times move by {sh.min():+.0f} to {sh.max():+.0f} s" if sh.min() != sh.max()
+                 else f"; collision times move by {sh.min():+.0f} s")
+    if base_pr is not None and alt_pr is not None:
+        text += f"; the largest p_r of the Table 2 sweep goes from {base_pr:.3g} % to {alt_pr:.3g} %"
+    return bool(flips), text + "."
+
+
+def sweep_monotone(x, y, *, increasing: bool, label: str, ylabel: str, fmt: str = ".4g") -> tuple:
+    """Whether ``y`` is strictly monotone along a dense sweep ``x``, naming each stretch where it is not.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Sweep values and the measure (NaN points are skipped and counted).
+    increasing : bool
+        The claimed direction.
+    label, ylabel : str
+    fmt : str
+
+    Returns
+    -------
+    (bool or None, str)
+        None when fewer than two finite points; otherwise the verdict and a sentence with the end values, or
+        every maximal stretch that goes the wrong way (its ends and values).
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    ok = np.isfinite(y)
+    skipped = int(np.sum(~ok))
+    o = np.argsort(x[ok])
+    x, y = x[ok][o], y[ok][o]
+    note = f"; {skipped} sweep points without a value skipped" if skipped else ""
+    if len(x) < 2:
+        return None, f"{ylabel} is defined at fewer than two sweep points{note}"
+    word = "increases" if increasing else "decreases"
+    bad = (np.diff(y) * (1 if increasing else -1)) <= 0
+    if not bad.any():
+        return True, (f"{ylabel} {word} strictly with {label} at all {len(x)} sweep points, from {y[0]:{fmt}} "
+                      f"({label} = {x[0]:.4g}) to {y[-1]:{fmt}} ({label} = {x[-1]:.4g}){note}")
+    stretches, j = [], 0
+    while j < len(bad):
+        if bad[j]:
+            k = j
+            while k + 1 < len(bad) and bad[k + 1]:
+                k += 1
+            stretches.append(f"{label} = {x[j]:.4g} → {x[k + 1]:.4g} gives {y[j]:{fmt}} → {y[k + 1]:{fmt}}")
+            j = k + 1
+        else:
+            j += 1
+    return False, (f"{ylabel} does not {word[:-1]} monotonically with {label} over the {len(x)} sweep points: "
+                   + "; ".join(stretches) + note)

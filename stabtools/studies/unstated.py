@@ -1,11 +1,13 @@
 """How the Type I collision times (Fig. 6) and Table 2 move with the choices the paper does not state
-(horizon, ``dt``, integration scheme): :func:`sensitivity` → :class:`Sensitivity`.
+(horizon, ``dt``, integration scheme, which vehicle gets the initial perturbation): :func:`sensitivity` →
+:class:`Sensitivity`.
 
 Layer ``studies``; may import ``core``, ``linear``, ``sim`` and :mod:`stabtools.studies.paper_ring`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -23,17 +25,19 @@ from stabtools.studies.paper_ring import (
     paper_ring,
 )
 
-__all__ = ["Sensitivity", "sensitivity"]
+__all__ = ["Sensitivity", "alternative_vehicles", "sensitivity"]
 
 
 @dataclass(frozen=True)
 class Sensitivity:
-    """Type I collision times and Table 2 under every combination of horizon, ``dt`` and scheme.
+    """Type I collision times and Table 2 under every combination of horizon, ``dt`` and scheme, and with
+    the perturbation moved to other vehicles.
 
     Attributes
     ----------
     cases : tuple of dict
-        ``{"duration", "warmup", "dt", "scheme"}`` per case; case ``reference`` holds the defaults.
+        ``{"duration", "warmup", "dt", "scheme", "perturbed_vehicle"}`` per case; case ``reference`` holds the
+        defaults.  ``perturbed_vehicle`` is the vehicle of the initial speed dip (None without a dip).
     reference : int
         Index of the reference case (1800 s, warm-up 300 s, dt 0.1 s, Euler).
     collision_deltas : ndarray (n_c,)
@@ -72,6 +76,25 @@ class Sensitivity:
         """``p_r`` of each case minus the reference [percentage points]."""
         return self.risk_ratio - self.risk_ratio[self.reference]
 
+    def vehicle_pairs(self) -> list[tuple[int, int]]:
+        """``(base, moved)`` case indices: each case whose perturbation was moved to another vehicle, with the
+        case of the same horizon, ``dt`` and scheme that perturbs the default vehicle.
+
+        Returns
+        -------
+        list of (int, int)
+        """
+        default = self.cases[self.reference]["perturbed_vehicle"]
+        pairs = []
+        for k, c in enumerate(self.cases):
+            if c["perturbed_vehicle"] == default:
+                continue
+            for j, b in enumerate(self.cases):
+                if b["perturbed_vehicle"] == default and all(b[f] == c[f] for f in ("duration", "dt", "scheme")):
+                    pairs.append((j, k))
+                    break
+        return pairs
+
     def max_abs_shift(self) -> dict:
         """How much each number moves: largest ``|case − reference|`` over the cases (NaN-aware).
 
@@ -107,6 +130,7 @@ class Sensitivity:
             "risk_ratio_percent": floats(self.risk_ratio),
             "ttc_collided": [[bool(x) for x in row] for row in self.ttc_collided],
             "max_abs_shift": self.max_abs_shift(),
+            "vehicle_pairs": [list(p) for p in self.vehicle_pairs()],
         }
 
 
@@ -124,6 +148,7 @@ def sensitivity(
     layout: Mapping[str, object] | None = None,
     v_max: float = 30.0,
     accel_bounds: tuple[float, float] | None = None,
+    perturbed_vehicles: Sequence[int] = (),
 ) -> Sensitivity:
     """How the Type I collision times (Fig. 6) and Table 2 move with the unstated horizon, ``dt`` and scheme.
 
@@ -142,17 +167,28 @@ def sensitivity(
         The case the shifts are measured against (default our choice of ``reports/paper.toml``).
     thresholds, initial, seed, layout, v_max, accel_bounds
         As :func:`ttc_table`.
+    perturbed_vehicles : sequence of int
+        Further vehicles (ring indices) to give the initial speed dip of ``initial`` instead of its
+        ``dip_vehicle``: one more case per vehicle and horizon, at the reference ``dt`` and scheme (default
+        none).  :meth:`Sensitivity.vehicle_pairs` pairs each with its default-vehicle case.
 
     Returns
     -------
     Sensitivity
         Collision times and Table 2 per case, beside the reference case.
 
+    Raises
+    ------
+    ParameterError
+        For ``perturbed_vehicles`` without a speed dip in ``initial`` or outside the ring, for a reference
+        that is not one of the cases, or a bad step, horizon, warm-up or scheme.
+
     Notes
     -----
     ``dt``, scheme and horizon are properties of a whole :func:`simulate` call, so this runs one batched call
-    per case (``len(horizons) × len(dts) × len(schemes)``, 8 by default), each covering all δ.  The Euler
-    ``dt`` check is off here (its warnings concern near-neutral modes and would repeat per case).
+    per case (``len(horizons) × len(dts) × len(schemes)``, 8 by default, plus ``len(horizons)`` per moved
+    perturbation), each covering all δ.  The Euler ``dt`` check is off here (its warnings concern near-neutral
+    modes and would repeat per case).
     """
     cd = tuple(float(d) for d in collision_deltas)
     td = tuple(float(d) for d in ttc_deltas)
@@ -160,22 +196,77 @@ def sensitivity(
     rings = [paper_ring("type1", {"delta": d}, layout=layout) for d in union]
     ic_idx = [union.index(d) for d in cd]
     it_idx = [union.index(d) for d in td]
+    moved = tuple(int(v) for v in perturbed_vehicles)
+    if moved and not initial.dip:
+        raise ParameterError("The 'perturbed_vehicles' parameter needs an initial speed dip (initial.dip > 0). "
+                             f"Got dip = {initial.dip!r} instead.")
+    m = len(rings[0].vehicles)
+    if any(not 0 <= v < m for v in moved):
+        raise ParameterError(f"The 'perturbed_vehicles' parameter must hold ring indices in [0, {m}). "
+                             f"Got {list(moved)!r} instead.")
+    runs = [(h, dt, scheme, initial) for h, dt, scheme in itertools.product(horizons, dts, schemes)]
+    runs += [(h, reference[1], reference[2], dataclasses.replace(initial, dip_vehicle=v))
+             for v in moved for h in horizons]
     cases, ctimes, rrs, tcol = [], [], [], []
-    for (duration, warmup), dt, scheme in itertools.product(horizons, dts, schemes):
+    for (duration, warmup), dt, scheme, ic in runs:
         check_common(dt, duration, scheme, warmup)
         res = simulate(rings, duration=duration, dt=dt, scheme=scheme, v_max=v_max, accel_bounds=accel_bounds,
-                       initial=initial, stats_every=None, warmup=warmup, ttc_thresholds=thresholds, seed=seed,
+                       initial=ic, stats_every=None, warmup=warmup, ttc_thresholds=thresholds, seed=seed,
                        check_dt=False)
         cases.append({"duration": float(duration), "warmup": float(warmup), "dt": float(dt),
-                      "scheme": scheme})
+                      "scheme": scheme, "perturbed_vehicle": int(ic.dip_vehicle) if ic.dip else None})
         ctimes.append(res.collision_time[ic_idx])
         rrs.append(res.risk_ratio()[it_idx])
         tcol.append(res.collided[it_idx])
+    default_vehicle = int(initial.dip_vehicle) if initial.dip else None
     ref = [k for k, c in enumerate(cases)
            if abs(c["duration"] - reference[0]) < 1e-9 and abs(c["dt"] - reference[1]) < 1e-12
-           and c["scheme"] == reference[2]]
+           and c["scheme"] == reference[2] and c["perturbed_vehicle"] == default_vehicle]
     if not ref:
         raise ParameterError(f"The 'reference' parameter must be one of the cases. Got {reference!r} "
                              "instead.")
     return Sensitivity(tuple(cases), ref[0], np.array(cd), np.array(ctimes), np.array(td),
                        np.asarray(thresholds, dtype=float), np.array(rrs), np.array(tcol))
+
+
+def alternative_vehicles(vehicle: int, acc_indices: Sequence[int], attacked_indices: Sequence[int],
+                         n_vehicles: int) -> tuple[int, ...]:
+    """The first vehicle (in ring order after ``vehicle``) of each class other than ``vehicle``'s own.
+
+    The classes are HDV, unattacked ACC and attacked ACC; a class with no vehicle is skipped.  These are the
+    vehicles :func:`sensitivity` moves the initial perturbation to (``perturbed_vehicles``).
+
+    Parameters
+    ----------
+    vehicle : int
+        The vehicle perturbed by default (ring index).
+    acc_indices, attacked_indices : sequence of int
+        Ring indices of the ACCs and of the attacked ACCs (a subset of ``acc_indices``).
+    n_vehicles : int
+        Vehicles on the ring.
+
+    Returns
+    -------
+    tuple of int
+        One vehicle per other class, in the order HDV, unattacked ACC, attacked ACC.
+
+    Raises
+    ------
+    ParameterError
+        If ``vehicle`` is not a ring index.
+    """
+    if not 0 <= int(vehicle) < int(n_vehicles):
+        raise ParameterError(f"The 'vehicle' parameter must be in [0, {n_vehicles}). Got {vehicle!r} instead.")
+    acc, att = set(acc_indices), set(attacked_indices)
+
+    def cls(i: int) -> str:
+        return "attacked" if i in att else ("acc" if i in acc else "hdv")
+
+    own = cls(int(vehicle))
+    out = {}
+    for k in range(1, int(n_vehicles)):
+        i = (int(vehicle) + k) % int(n_vehicles)
+        c = cls(i)
+        if c != own and c not in out:
+            out[c] = i
+    return tuple(out[c] for c in ("hdv", "acc", "attacked") if c in out)
