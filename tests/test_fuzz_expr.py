@@ -55,3 +55,17 @@ def test_payloads_execute_nothing():
                  f"[{payload} for s in (1,)]", f"(lambda: {payload})()"):
         _check(text)
     assert SENTINEL == []
+
+
+def test_bench_findings_are_parse_errors():
+    """Cases the 10,000-case reliability bench found escaping as ValueError/ZeroDivisionError (issue 10):
+    sympy refuses ``max``/``min`` of an undefined (``zoo``) or non-real argument, and ``exp(1e308/0.0)``
+    divides by zero while folding the constant; ``1if s else 0`` warned on stderr before its error."""
+    import warnings
+
+    for text in ("log(min(-1 * -(0.0) ** -(k1), sqrt(k2)))", "-(v / exp(1e308 / 0.0)) - 100",
+                 "max(k1, log(-(exp(dv + dv))))", "sin(max(100 / 0, -(k1 * 2.5), ((s)) * -(1e308)))"):
+        _check(text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _check("1if s else 0")

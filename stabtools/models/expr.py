@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import math
+import warnings
 from collections.abc import Iterable, Mapping
 
 import sympy as sp
@@ -98,7 +99,9 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *, limits: Lim
     if not text.strip():
         raise ParseError("expression is empty")
     try:
-        tree = ast.parse(text.strip(), mode="eval")
+        with warnings.catch_warnings():  # '1if s else 0' warns "invalid decimal literal" before the error
+            warnings.simplefilter("ignore", SyntaxWarning)
+            tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
         reason = exc.msg if exc.msg and "nest" in exc.msg else f"at column {exc.offset}"
         raise ParseError(f"invalid syntax in expression {reason}: {_short(text)}") from None
@@ -108,8 +111,13 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *, limits: Lim
     _check_shape(tree.body, text, lim)
     try:
         expr = _Translator(symbols).visit(tree.body)
+    except ParseError:
+        raise
     except (RecursionError, MemoryError, OverflowError) as exc:  # pragma: no cover - _check_shape bounds it
         raise ParseError(f"expression {_short(text)} is too large to translate ({type(exc).__name__})") from None
+    except (ValueError, TypeError, ArithmeticError) as exc:  # sympy on undefined parts: max(zoo, s), exp(1/0.0)
+        raise ParseError(f"expression {_short(text)} is undefined ({type(exc).__name__}: "
+                         f"{_short(str(exc) or 'division by zero', 60)[1:-1]})") from None
     return check_real(expr, text)
 
 
