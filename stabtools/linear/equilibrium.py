@@ -65,21 +65,24 @@ def _select_branch(model: CarFollowingModel, solutions, var: sp.Symbol, other: s
     return _ClosedForm(None, None)
 
 
-def _try_solve(f0: sp.Expr, var: sp.Symbol, max_degree: int = 4) -> list:
+@lru_cache(maxsize=256)
+def _try_solve(f0: sp.Expr, var: sp.Symbol, max_degree: int = 4) -> tuple:
     """Closed-form roots in ``var`` only when ``f0`` is a rational function of it of low degree.
 
     Transcendental laws (tanh, exp, ...) go straight to the numeric root finder: ``sympy.solve`` can take
-    minutes on them and rarely returns a usable branch.
+    minutes on them and rarely returns a usable branch.  Cached by the law itself, so models that differ only
+    in their default parameter values (``with_defaults``, ``--set``) share one (seconds-long) solve; the branch
+    is then selected per model at its own defaults.
     """
     if sp.count_ops(f0) > _MAX_OPS or not f0.is_rational_function(var):
-        return []
+        return ()
     try:
         num = sp.numer(sp.together(f0))
         if sp.degree(num, var) > max_degree:
             return []
-        return sp.solve(f0, var)
+        return tuple(sp.solve(f0, var))
     except (NotImplementedError, ValueError, TypeError, sp.PolynomialError):
-        return []
+        return ()
 
 
 @lru_cache(maxsize=256)
