@@ -101,6 +101,10 @@ _EXPORTS = {
     "fundamental_diagram": "stabtools.sim.metrics",
     "risk_ratio": "stabtools.sim.metrics",
     "ttc": "stabtools.sim.metrics",
+    "GrowthValidation": "stabtools.studies.validation",
+    "PaperSweepValidation": "stabtools.studies.validation",
+    "validate_growth": "stabtools.studies.validation",
+    "validate_paper_sweeps": "stabtools.studies.validation",
 }
 
 __all__ = sorted(_EXPORTS) + ["LAYERS", "__version__"]

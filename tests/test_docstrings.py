@@ -41,21 +41,6 @@ PENDING = {
     "stabtools.sim.initial.euler_dt_bound",
     "stabtools.sim.initial.initial_state",
     "stabtools.sim.initial.ring_equilibria",
-    "stabtools.sim.metrics.FundamentalDiagram",
-    "stabtools.sim.metrics.fit_growth_rate",
-    "stabtools.sim.metrics.fundamental_diagram",
-    "stabtools.sim.metrics.oscillation_along_string",
-    "stabtools.sim.metrics.risk_ratio",
-    "stabtools.sim.metrics.speed_std",
-    "stabtools.sim.metrics.ttc",
-    "stabtools.studies.validation.GrowthValidation.rows",
-    "stabtools.studies.validation.GrowthValidation.to_json",
-    "stabtools.studies.validation.PaperSweepValidation",
-    "stabtools.studies.validation.PaperSweepValidation.to_json",
-    "stabtools.studies.validation.one_step_matrix",
-    "stabtools.studies.validation.stable_reference_rings",
-    "stabtools.studies.validation.validate_growth",
-    "stabtools.studies.validation.validate_paper_sweeps",
 }
 
 

@@ -22,7 +22,8 @@ import stabtools as st  # noqa: E402
 from stabtools.regions.worstcase.results import BoundaryTrace, BudgetCurve, RingAttackSolution  # noqa: E402
 
 RESULT_TYPES = ("Linearization", "PeakGain", "RingAnalysis", "Region", "Lambda2Grid", "AttackSolution",
-                "RingAttackSolution", "BoundaryTrace", "BudgetCurve", "SimulationResult", "Collision")
+                "RingAttackSolution", "BoundaryTrace", "BudgetCurve", "SimulationResult", "Collision",
+                "GrowthValidation", "PaperSweepValidation")
 
 
 def _collision_run():
@@ -70,6 +71,10 @@ def _results():
     crash = _collision_run()
     out["SimulationResult (collision)"] = crash
     out["Collision"] = crash.collisions[0]
+    growth = st.validate_growth([calm, st.mixed_ring(10, 400.0, acc_every=0)], labels=["mixed", "all-human"],
+                                duration=300.0)
+    out["GrowthValidation"] = growth
+    out["PaperSweepValidation"] = st.PaperSweepValidation(growth, growth, None, (0.0,), ((0.0, 0.0),), growth)
     return out
 
 

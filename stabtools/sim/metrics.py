@@ -45,6 +45,11 @@ def ttc(gap, dv) -> np.ndarray:
         Bumper-to-bumper gap ``s_i`` [m].
     dv : array_like
         Relative speed ``Δv_i = v_{i−1} − v_i`` [m/s].
+
+    Returns
+    -------
+    ndarray
+        TTC [s], broadcast shape of ``gap`` and ``dv``; ``inf`` where the follower is not closing in.
     """
     gap = np.asarray(gap, dtype=float)
     dv = np.asarray(dv, dtype=float)
@@ -67,6 +72,11 @@ def risk_ratio(data, thresholds: Sequence[float] = TTC_THRESHOLDS, *,
     followers_only : bool
         For a simulation: count only followers of attacked vehicles.
 
+    Returns
+    -------
+    ndarray
+        ``p_r`` [%] per threshold: shape ``(batch, K)`` for a simulation, ``(K,)`` for samples.
+
     Notes
     -----
     A sample counts as dangerous when ``TTC < threshold`` (strictly).  NaN where there are no samples.
@@ -83,7 +93,17 @@ def risk_ratio(data, thresholds: Sequence[float] = TTC_THRESHOLDS, *,
 def speed_std(speed, axis: int = -1) -> np.ndarray:
     """Standard deviation of speeds across vehicles [m/s] (population, ``ddof=0``).
 
-    E.g. trajectories ``(batch, T, m)`` give ``(batch, T)``.
+    Parameters
+    ----------
+    speed : array_like
+        Speeds [m/s], vehicles along ``axis`` (e.g. trajectories ``(batch, T, m)``).
+    axis : int, default -1
+        The vehicle axis.
+
+    Returns
+    -------
+    ndarray
+        The spread [m/s], ``speed``'s shape without ``axis`` (``(batch, T)`` for trajectories).
     """
     return np.std(np.asarray(speed, dtype=float), axis=axis)
 
@@ -117,6 +137,16 @@ def oscillation_along_string(speed, times=None,
         Times [s]; needed with ``window``.
     window : (float, float), optional
         Inclusive time window [s].
+
+    Returns
+    -------
+    StringOscillation
+        Peak-to-peak amplitude per vehicle [m/s] and the growth factor per vehicle [-].
+
+    Raises
+    ------
+    ParameterError
+        If ``window`` is given without ``times`` or selects no sample.
     """
     v = np.asarray(speed, dtype=float)
     if window is not None:
@@ -169,6 +199,12 @@ def fit_growth_rate(times, amplitude, window: tuple[float, float] | None = None)
         Inclusive time window of the linear phase [s]: after the initial transient has settled onto the
         least stable mode, before nonlinear saturation (default: all samples).
 
+    Returns
+    -------
+    GrowthFit
+        Rate [1/s], intercept ``log A0``, RMS residual of ``log A`` and the number of samples, vectorised over
+        the leading axes of ``amplitude``.
+
     Raises
     ------
     ParameterError
@@ -215,6 +251,8 @@ class FundamentalDiagram:
         [s].
     labels : tuple of str
         One per setting.
+    result : SimulationResult or None
+        The underlying simulation (``keep_result=True``).
     """
 
     lengths: np.ndarray
@@ -279,11 +317,24 @@ def fundamental_diagram(
         Mean-speed window [s]; default ``(warmup, duration)``.
     initial : InitialCondition
         Default: uniform gaps at the equilibrium speed.
+    labels : sequence of str, optional
+        One per setting (default ``"setting k"``).
     keep_result : bool
         Keep the underlying :class:`SimulationResult` (its statistics) in the output.
     **simulate_kwargs
         Passed to :func:`stabtools.sim.api.simulate` (``scheme``, ``v_max``, ``schedule``, ``seed``, …).
         Trajectories and decimated statistics are off unless given (memory stays ``O(batch × m)``).
+
+    Returns
+    -------
+    FundamentalDiagram
+        Density [veh/km], mean speed [m/s], flow [veh/h], collisions, capacity and critical density per
+        setting.
+
+    Raises
+    ------
+    ParameterError
+        For an invalid setting or non-positive lengths.
     """
     settings = _settings(rings_or_factory)
     lengths = np.asarray(lengths, dtype=float)
