@@ -37,7 +37,7 @@ warmup = {warmup}
 
 [[attacks]]
 name = "sweep"
-class = "type1"
+attack = "type1"
 delta = [-0.05, 0.0, 0.05, 0.1]
 bounds = {{ delta = [-0.2, 0.15] }}
 
@@ -46,14 +46,14 @@ models = ["idm", "acc"]
 
 [analyses.attack_regions]
 attacks = ["sweep"]
-resolution = 201
+n_grid = 201
 
 [analyses.worst_case]
 enabled = false
 
 [analyses.mixed_ring]
 attacks = ["sweep"]
-points = {points}
+n_grid = {points}
 
 [analyses.simulations]
 attacks = ["sweep"]

@@ -165,16 +165,16 @@ def test_minimal_spec_defaults():
 
 
 def test_range_forms():
-    spec = load("[[attacks]]\nclass = 'type1'\ndelta = {start = -0.1, stop = 0.1, num = 5}")
+    spec = load("[[attacks]]\nattack = 'type1'\ndelta = {start = -0.1, stop = 0.1, num = 5}")
     assert [s["delta"] for s in spec.attacks[0].settings] == [-0.1, -0.05, 0.0, 0.05, 0.1]
-    spec = load("[[attacks]]\nclass = 'type1'\ndelta = 0.03")
+    spec = load("[[attacks]]\nattack = 'type1'\ndelta = 0.03")
     assert spec.attacks[0].settings == ({"delta": 0.03},)
 
 
 def test_zip_and_defaults_of_unvaried_parameters():
-    spec = load("[[attacks]]\nclass = 'type2'\ndelta1 = [0.1, 0.2]\ndelta2 = [0.3, 0.4]\ncombine = 'zip'")
+    spec = load("[[attacks]]\nattack = 'type2'\ndelta1 = [0.1, 0.2]\ndelta2 = [0.3, 0.4]\ncombine = 'zip'")
     assert spec.attacks[0].settings == ({"delta1": 0.1, "delta2": 0.3}, {"delta1": 0.2, "delta2": 0.4})
-    spec = load("[[attacks]]\nclass = 'combined'\ndelta = [0.01, 0.02]")
+    spec = load("[[attacks]]\nattack = 'combined'\ndelta = [0.01, 0.02]")
     assert spec.attacks[0].settings == (
         {"delta": 0.01, "delta1": 0.0, "delta2": 0.0},
         {"delta": 0.02, "delta1": 0.0, "delta2": 0.0},
@@ -185,11 +185,11 @@ def test_analysis_shorthand_and_default_attack_selection():
     text = """
 [[attacks]]
 name = "b"
-class = "type1"
+attack = "type1"
 bounds = { delta = [-0.1, 0.1] }
 [[attacks]]
 name = "v"
-class = "type1"
+attack = "type1"
 delta = [0.0]
 [analyses]
 ttc_table = false
@@ -219,7 +219,7 @@ def test_readme_documents_every_key():
         "units",
         "domains",
         "max_speed_param",
-        "class",
+        "attack",
         "delta",
         "delta1",
         "delta2",
@@ -243,7 +243,7 @@ def test_readme_documents_every_key():
         # unknown keys
         ("[ring]\nlenght = 1400", r"^ring\.lenght: unknown key; expected one of acc, acc_every, "),
         ("foo = 1", r"^foo: unknown key; expected one of "),
-        ("[[attacks]]\nclass = 'type1'\ndelat = 0.1", r"^attacks\[0\]\.delat: unknown key"),
+        ("[[attacks]]\nattack = 'type1'\ndelat = 0.1", r"^attacks\[0\]\.delat: unknown key"),
         (
             "[analyses.ttc]\nenabled = true",
             r"^analyses\.ttc: unknown analysis; expected one of single_vehicle",
@@ -263,77 +263,77 @@ def test_readme_documents_every_key():
             r"^report\.formats\[0\]: must be one of md, html\. Got 'pdf' instead\.$",
         ),
         ("[simulation]\nscheme = 'rk4'", r"^simulation\.scheme: must be one of euler, ballistic\. Got 'rk4'"),
-        ("[[attacks]]\nclass = 'type1'\ndelta = 'big'", r"^attacks\[0\]\.delta: must be a number, an array"),
-        ("[[attacks]]\nclass = 'type1'\ndelta = [0.1, 'x']", r"^attacks\[0\]\.delta\[1\]: must be a number"),
-        ("attacks = {class = 'type1'}", r"^attacks: must be an array of tables"),
+        ("[[attacks]]\nattack = 'type1'\ndelta = 'big'", r"^attacks\[0\]\.delta: must be a number, an array"),
+        ("[[attacks]]\nattack = 'type1'\ndelta = [0.1, 'x']", r"^attacks\[0\]\.delta\[1\]: must be a number"),
+        ("attacks = {attack = 'type1'}", r"^attacks: must be an array of tables"),
         ("[analyses]\nsimulations = 3", r"^analyses\.simulations: must be a table\. Got 3"),
         # missing required values
-        ("[[attacks]]\nname = 'x'", r"^attacks\[0\]\.class: missing required value$"),
+        ("[[attacks]]\nname = 'x'", r"^attacks\[0\]\.attack: missing required value$"),
         ("[models.acc]\nparams = {k1 = 0.1}", r"^models\.acc\.model: missing required value"),
         (
-            "[[attacks]]\nclass = 'type1'\ndelta = {start = 0.0, step = 0.1}",
+            "[[attacks]]\nattack = 'type1'\ndelta = {start = 0.0, step = 0.1}",
             r"^attacks\[0\]\.delta\.stop: missing",
         ),
         (
-            "[[attacks]]\nclass = 'type1'\nschedule = {kind = 'piecewise_uniform', lo = 0.0, hi = 0.1}",
+            "[[attacks]]\nattack = 'type1'\nschedule = {kind = 'piecewise_uniform', lo = 0.0, hi = 0.1}",
             r"^attacks\[0\]\.schedule\.hold: missing required value$",
         ),
         # attack domains (eq. 4.4: δj > −1) and other bounds
         (
-            "[[attacks]]\nclass = 'type2'\ndelta1 = -1.5",
+            "[[attacks]]\nattack = 'type2'\ndelta1 = -1.5",
             r"^attacks\[0\]\.delta1: must be > -1\. Got -1\.5 instead\.$",
         ),
         (
-            "[[attacks]]\nclass = 'type1'\ndelta = [0.0]\n[[attacks]]\nclass = 'type2'\ndelta1 = -1.5",
+            "[[attacks]]\nattack = 'type1'\ndelta = [0.0]\n[[attacks]]\nattack = 'type2'\ndelta1 = -1.5",
             r"^attacks\[1\]\.delta1: must be > -1\. Got -1\.5 instead\.$",
         ),
         (
-            "[[attacks]]\nclass = 'type2'\ndelta2 = [0.0, -1.0]",
+            "[[attacks]]\nattack = 'type2'\ndelta2 = [0.0, -1.0]",
             r"^attacks\[0\]\.delta2\[1\]: must be > -1\. Got -1 instead\.$",
         ),
         (
-            "[[attacks]]\nclass = 'type2'\nbounds = {delta1 = [-2.0, 1.0]}",
+            "[[attacks]]\nattack = 'type2'\nbounds = {delta1 = [-2.0, 1.0]}",
             r"^attacks\[0\]\.bounds\.delta1\[0\]: must be >= -1\. Got -2 instead\.$",
         ),
         (
-            "[[attacks]]\nclass = 'type1'\nbounds = {delta = [1.0, -1.0]}",
+            "[[attacks]]\nattack = 'type1'\nbounds = {delta = [1.0, -1.0]}",
             r"^attacks\[0\]\.bounds\.delta: lower bound must be < upper bound\. Got \[1, -1\] instead\.$",
         ),
         (
-            "[[attacks]]\nclass = 'type1'\ndelta1 = 0.1",
+            "[[attacks]]\nattack = 'type1'\ndelta1 = 0.1",
             r"^attacks\[0\]\.delta1: does not apply to a type1 attack",
         ),
-        ("[[attacks]]\nclass = 'type3'", r"^attacks\[0\]\.class: must be one of type1, type2, combined\."),
+        ("[[attacks]]\nattack = 'type3'", r"^attacks\[0\]\.attack: must be one of type1, type2, combined\."),
         (
-            "[[attacks]]\nname = 'a'\nclass = 'type1'\n[[attacks]]\nname = 'a'\nclass = 'type2'",
+            "[[attacks]]\nname = 'a'\nattack = 'type1'\n[[attacks]]\nname = 'a'\nattack = 'type2'",
             r"^attacks\[1\]\.name: duplicate attack name 'a'$",
         ),
         (
-            "[[attacks]]\nclass = 'type2'\ndelta1 = [0.1, 0.2]\ndelta2 = [0.1]\ncombine = 'zip'",
+            "[[attacks]]\nattack = 'type2'\ndelta1 = [0.1, 0.2]\ndelta2 = [0.1]\ncombine = 'zip'",
             r"^attacks\[0\]\.combine: 'zip' needs equally many values",
         ),
         (
-            "[[attacks]]\nclass = 'type1'\nschedule = {kind = 'constant', hold = 1.0}",
+            "[[attacks]]\nattack = 'type1'\nschedule = {kind = 'constant', hold = 1.0}",
             r"^attacks\[0\]\.schedule\.hold: does not apply to a constant schedule$",
         ),
         (
-            "[[attacks]]\nclass = 'type1'\n"
+            "[[attacks]]\nattack = 'type1'\n"
             "schedule = {kind = 'piecewise_uniform', lo = 0.1, hi = 0.0, hold = 1.0}",
             r"^attacks\[0\]\.schedule\.hi: must be > schedule\.lo \(0\.1\)\. Got 0 instead\.$",
         ),
         (
-            "[[attacks]]\nclass = 'type2'\n"
+            "[[attacks]]\nattack = 'type2'\n"
             "schedule = {kind = 'piecewise_uniform', lo = -1.0, hi = 0.5, hold = 1.0}",
             r"^attacks\[0\]\.schedule\.lo: must be > -1\. Got -1 instead\.$",
         ),
         (
-            "[[attacks]]\nclass = 'type1'\ndelta = 0.1\n"
+            "[[attacks]]\nattack = 'type1'\ndelta = 0.1\n"
             "schedule = {kind = 'piecewise_uniform', lo = 0.0, hi = 0.1, "
             "hold = 1.0}",
             r"^attacks\[0\]\.delta: constant values do not apply to a piecewise_uniform schedule",
         ),
         (
-            "[[attacks]]\nclass = 'type1'\ndelta = {start = 0.0, stop = 0.1, step = -0.1}",
+            "[[attacks]]\nattack = 'type1'\ndelta = {start = 0.0, stop = 0.1, step = -0.1}",
             r"^attacks\[0\]\.delta\.step: must be > 0\. Got -0\.1 instead\.$",
         ),
         # model parameters (Param domains) and names
@@ -421,12 +421,12 @@ def test_readme_documents_every_key():
             r"^analyses\.ttc_table\.attacks\[0\]: no attack named 'nope'",
         ),
         (
-            "[[attacks]]\nname = 'v'\nclass = 'type1'\ndelta = 0.1\n"
+            "[[attacks]]\nname = 'v'\nattack = 'type1'\ndelta = 0.1\n"
             "[analyses.attack_regions]\nattacks = ['v']",
             r"^analyses\.attack_regions\.attacks\[0\]: attack 'v' has no bounds$",
         ),
         (
-            "[[attacks]]\nname = 'b'\nclass = 'type1'\nbounds = {delta = [0.0, 0.1]}\n"
+            "[[attacks]]\nname = 'b'\nattack = 'type1'\nbounds = {delta = [0.0, 0.1]}\n"
             "[analyses.prediction_vs_simulation]\nattacks = ['b']",
             r"^analyses\.prediction_vs_simulation\.attacks\[0\]: attack 'b' has no constant values$",
         ),
@@ -443,7 +443,7 @@ def test_readme_documents_every_key():
             r"^sizes\.small\.simulation\.dt: must be > 0\. Got -0\.2 instead\.$",
         ),
         (
-            "[[attacks]]\nname = 'a'\nclass = 'type2'\n"
+            "[[attacks]]\nname = 'a'\nattack = 'type2'\n"
             "[sizes.small.attacks.a]\ndelta1 = -3.0\n[report]\nsize = 'small'",
             r"^sizes\.small\.attacks\.a\.delta1: must be > -1\. Got -3 instead\.$",
         ),
@@ -487,7 +487,7 @@ def test_size_argument_overrides_report_size():
 
 def test_type1_delta_beyond_rdc_warns_with_path():
     # OVRV under Type I: β̃3 = δ − τ k1 (eq. 3.5), so the RDC needs δ < τ k1 = 0.125 (eq. 3.6).
-    text = "[[attacks]]\nclass = 'type1'\ndelta = [0.12, 0.13]"
+    text = "[[attacks]]\nattack = 'type1'\ndelta = [0.12, 0.13]"
     with pytest.warns(
         SpecWarning,
         match=r"^attacks\[0\]\.delta: delta = 0\.13 is outside the admissible set: "
@@ -501,7 +501,7 @@ def test_type1_delta_beyond_rdc_warns_with_path():
 def test_piecewise_schedule_corners_warn():
     # A piecewise-uniform process draws from [lo, hi]: its corners are checked (0.2 > τk1 = 0.125, eq. 3.6).
     text = (
-        "[[attacks]]\nclass = 'type1'\n"
+        "[[attacks]]\nattack = 'type1'\n"
         "schedule = {kind = 'piecewise_uniform', lo = -0.1, hi = 0.2, hold = 5.0}"
     )
     with pytest.warns(SpecWarning, match=r"^attacks\[0\]\.delta: delta = 0\.2 is outside the admissible set"):
@@ -511,7 +511,7 @@ def test_piecewise_schedule_corners_warn():
 def test_no_equilibrium_warns():
     # Type I on OVRV: s_e = η + (τ − δ/k1) v (issue 3); at the unattacked ring speed v* ≈ 13.9 m/s and
     # δ = 0.3, s_e = 21.51 − 3.5·13.9 < 0.
-    text = "[[attacks]]\nclass = 'type1'\ndelta = 0.3"
+    text = "[[attacks]]\nattack = 'type1'\ndelta = 0.3"
     with pytest.warns(
         SpecWarning,
         match=r"^attacks\[0\]\.delta: delta = 0\.3 is outside the admissible set: "

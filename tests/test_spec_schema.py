@@ -74,7 +74,7 @@ API_LINKS = [(cls, k, target, param) for cls in CLASSES for k in keys(cls) for t
 def test_api_links_exist():
     # Every shared concept is declared (a spec refactor that drops them should fail here).
     linked = {(cls.__name__, k.field) for cls, k, _, _ in API_LINKS}
-    assert {("WorstCaseSpec", "rdc_margin"), ("RegionsSpec", "resolution"), ("PredictionSpec", "duration"),
+    assert {("WorstCaseSpec", "rdc_margin"), ("RegionsSpec", "n_grid"), ("PredictionSpec", "duration"),
             ("SimulationSpec", "dt"), ("TTCTableSpec", "thresholds"), ("RingSpec", "speed_limit"),
             ("PerturbationSpec", "amplitude")} <= linked
     assert len(API_LINKS) >= 40
@@ -135,7 +135,7 @@ def test_reader_defaults_are_the_declared_defaults():
             assert getattr(value, k.field) == k.default, f"{cls.__name__}.{k.field}"
     # the three defaults that used to disagree with the API
     assert spec.analyses.worst_case.rdc_margin == 1e-6
-    assert spec.analyses.attack_regions.resolution == 201
+    assert spec.analyses.attack_regions.n_grid == 201
     assert spec.analyses.prediction_vs_simulation.duration == 600.0
 
 
@@ -144,9 +144,9 @@ def test_accepted_keys_are_the_declared_keys():
         load_spec("[ring]\nnope = 1", check=False)
     listed = str(exc.value).split("expected one of ", 1)[1].split(", ")
     assert sorted(listed) == sorted(toml_keys(spec_types.RingSpec))
-    with pytest.raises(SpecError, match=r"^attacks\[0\]\.nope: unknown key; expected one of bounds, class, combine, "
+    with pytest.raises(SpecError, match=r"^attacks\[0\]\.nope: unknown key; expected one of attack, bounds, combine, "
                                         r"delta, delta1, delta2, description, name, schedule$"):
-        load_spec("[[attacks]]\nclass = 'type1'\nnope = 1", check=False)
+        load_spec("[[attacks]]\nattack = 'type1'\nnope = 1", check=False)
 
 
 @pytest.mark.parametrize(
@@ -154,12 +154,12 @@ def test_accepted_keys_are_the_declared_keys():
     [
         ("[analyses.worst_case]\nrdc_margin = -1",
          r"^analyses\.worst_case\.rdc_margin: must be >= 0\. Got -1 instead\.$"),
-        ("[analyses.attack_regions]\nresolution = 2", r"^analyses\.attack_regions\.resolution: must be >= 3\. Got 2"),
+        ("[analyses.attack_regions]\nn_grid = 2", r"^analyses\.attack_regions\.n_grid: must be >= 3\. Got 2"),
         ("[analyses.single_vehicle]\nfrequency_min = 1.0\nfrequency_max = 0.5",
          r"^analyses\.single_vehicle\.frequency_max: must be > 1\. Got 0\.5 instead\.$"),
         ("[simulation]\nscheme = 'rk4'",
          r"^simulation\.scheme: must be one of euler, ballistic\. Got 'rk4' instead\.$"),
-        ("[[attacks]]\nclass = 'type1'\nschedule = { kind = 'piecewise_uniform', lo = 0.0, hi = 0.1 }",
+        ("[[attacks]]\nattack = 'type1'\nschedule = { kind = 'piecewise_uniform', lo = 0.0, hi = 0.1 }",
          r"^attacks\[0\]\.schedule\.hold: missing required value$"),
     ],
 )
@@ -195,7 +195,7 @@ def test_readme_tables_show_every_declared_key():
             if k.field != "enabled":
                 assert f"`{k.name}`" in tables["analyses"]
     assert "| `rdc_margin` | float ≥ 0 | 1/s | 1e-06 |" in tables["analyses"]
-    assert "| `class` | string |  | **required** |" in tables["attacks"]
+    assert "| `attack` | string |  | **required** |" in tables["attacks"]
     assert "`perturbation.amplitude`" in tables["simulation"]
 
 

@@ -93,13 +93,13 @@ def _section_single_vehicle(ctx: ReportContext) -> Section:
         rows.append((name, model.name, speed, lin.gap, *lin.beta, "ok" if lin.rdc.ok else str(lin.rdc),
                      lin.lambda2, lin.string_stable, float(pk.hinf_norm), float(pk.frequency)))
     ctx.summary["single_vehicle"] = summary
-    w = np.geomspace(cfg.frequency_min, cfg.frequency_max, cfg.frequencies)
+    w = np.geomspace(cfg.frequency_min, cfg.frequency_max, cfg.n_grid)
     fig = _fig(bode_magnitude_plot(betas, frequency=w), "bode", "|G(iω)| of each model at the operating speed.")
     blocks = [
         Text(f"Linearisation at the operating speed v = {speed:.6g} m/s (the unattacked ring's equilibrium). "
              "β1 = ∂f/∂s, β2 = ∂f/∂Δv, β3 = ∂f/∂v (eq. 3.1); λ2 from eq. 3.2; G(s) = (β2 s + β1)/(s² + "
              "(β2 − β3)s + β1) with its exact peak gain."),
-        Table("linearisation", ("model", "law", "speed [m/s]", "gap [m]", "β1 [1/s²]", "β2 [1/s]", "β3 [1/s]",
+        Table("linearization", ("model", "law", "speed [m/s]", "gap [m]", "β1 [1/s²]", "β2 [1/s]", "β3 [1/s]",
                                 "RDC (eq. 3.1)", "λ2 (eq. 3.2)", "string stable", "‖G‖∞", "ω* [rad/s]"),
               tuple(rows), "Single-vehicle criteria."),
         fig,
@@ -123,7 +123,7 @@ def _section_single_vehicle(ctx: ReportContext) -> Section:
                 why=f"ours: the sympy derivative of the law at v = {speed:.6g} m/s; it differs from the "
                     f"formula's value by {abs(got - formula):.1e}"))
         blocks.append(ctx.compare("single vehicle", cmp_rows))
-    return Section("Linearisation and single-vehicle criteria", tuple(blocks), anchor="linearisation")
+    return Section("Linearisation and single-vehicle criteria", tuple(blocks), anchor="linearization")
 
 
 def _open_box(bounds: dict, notes: list) -> dict:
@@ -159,7 +159,7 @@ def _section_regions(ctx: ReportContext) -> Section:
         if att.kind == "type1":
             lo, hi = bounds["delta"]
             regs = [region(acc, "type1", speed, (lo, hi), kind=k) for k in ("destabilizing", "degrading")]
-            grid = attacked_lambda2_grid(acc, "type1", speed, delta=np.linspace(lo, hi, max(cfg.resolution, 201)))
+            grid = attacked_lambda2_grid(acc, "type1", speed, delta=np.linspace(lo, hi, max(cfg.n_grid, 201)))
             fig = lambda2_type1_plot([grid], regs[:1])
             blocks.append(_fig(fig, f"regions-{name}", f"λ2 of the Type I attacked ACC over δ ∈ [{lo:g}, {hi:g}] "
                                                          "(Fig. 3 equivalent; zeros in red, RDC break dashed)."))
@@ -174,9 +174,9 @@ def _section_regions(ctx: ReportContext) -> Section:
             summary[name] = {r.kind: r.to_json() for r in regs}
         elif att.kind == "type2":
             b1, b2 = bounds["delta1"], bounds["delta2"]
-            regs = [region(acc, "type2", speed, (b1, b2), kind=k, n_grid=cfg.resolution)
+            regs = [region(acc, "type2", speed, (b1, b2), kind=k, n_grid=cfg.n_grid)
                     for k in ("destabilizing", "degrading")]
-            n = max(cfg.resolution, 101)
+            n = max(cfg.n_grid, 101)
             d1, d2 = np.linspace(*b1, n), np.linspace(*b2, n)
             grid = attacked_lambda2_grid(acc, "type2", speed, delta1=d1[None, :], delta2=d2[:, None])
             points = _worst_points(acc, speed, bounds)
@@ -341,7 +341,7 @@ def _section_worst_case(ctx: ReportContext) -> Section:
                             f"Smallest bound for which an admissible destabilising `{name}` attack exists."))
         if att.kind == "type2":
             for level in ("lambda2", "degrading"):
-                tr = trace_boundary(acc, "type2", speed, bounds, level=level, n_grid=cfg.boundary_points)
+                tr = trace_boundary(acc, "type2", speed, bounds, level=level, n_grid=cfg.n_grid)
                 entry[f"boundary_{level}"] = tr.to_dict()
                 if _is_paper_ovrv(acc):
                     from stabtools.linear.closedforms import lambda2_type2_zero_delta1, theta_zero_delta2
@@ -398,7 +398,7 @@ def _section_mixed_ring(ctx: ReportContext) -> Section:
                 lo, hi = att.bounds["delta"]
             else:
                 lo, hi = min(s["delta"] for s in att.settings), max(s["delta"] for s in att.settings)
-            scan = ring_attack_scan(factory, "delta", np.linspace(lo, hi, cfg.points))
+            scan = ring_attack_scan(factory, "delta", np.linspace(lo, hi, cfg.n_grid))
             summary[name] = scan.to_json()
             fig = ring_attack_scan_plot(scan)
             blocks.append(_fig(fig, f"ring-{name}", "Ring growth rate vs the Type I gain; shaded: the attacked "

@@ -54,7 +54,7 @@ from stabtools.linear.ring import ACC, ATTACKED, HDV, Ring, Vehicle, ring_equili
 from stabtools.models.attacks import attack_model
 from stabtools.models.laws import CarFollowingModel
 from stabtools.report import spec_types
-from stabtools.report.spec_read import _error, _num, _show, _Table
+from stabtools.report.spec_read import _error, _num, _renamed_keys, _show, _Table
 from stabtools.report.spec_sections import (
     _REPORT_KEYS,
     _RING_KEYS,
@@ -393,6 +393,7 @@ def _read_file(path: Path) -> str:
 
 
 def _build(data: dict, name: str, size: str | None, *, check: bool) -> Scenario:
+    data = _renamed_keys(data)  # old key names (one release)
     raw = copy.deepcopy(data)
     top = _Table(data, "", _TOP_KEYS)
     version = top.int("schema", SCHEMA_VERSION)
@@ -439,7 +440,7 @@ def _overlay(base: dict, overlay: dict, prefix: str, renames: dict) -> dict:
                 )
             attacks = out.get("attacks", [])
             names = [
-                a.get("name", f"{a.get('class')}-{i}") if isinstance(a, dict) else None
+                a.get("name", f"{a.get('attack')}-{i}") if isinstance(a, dict) else None
                 for i, a in enumerate(attacks)
             ]
             for aname, patch in value.items():

@@ -84,8 +84,8 @@ class SingleVehicleSpec:
         Model names (empty: all).
     speed : float or "ring"
         Equilibrium speed [m/s], or ``"ring"`` for the ring's equilibrium speed.
-    frequencies : int, default 400
-        Points of the frequency grid.
+    n_grid : int, default 400
+        Points of the log-spaced frequency grid (TOML ``frequencies`` before 0.2).
     frequency_min : float, default 0.001
         Lowest angular frequency [rad/s].
     frequency_max : float, default 10.0
@@ -99,7 +99,7 @@ class SingleVehicleSpec:
     )
     speed: float | str = key("ring", kind="speed", unit="m/s", gt=0.0,
                              doc="operating speed (`ring`: the unattacked ring's equilibrium speed)")
-    frequencies: int = key(400, kind="int", ge=2, doc="Bode points")
+    n_grid: int = key(400, kind="int", ge=2, doc="Bode points, log-spaced over [frequency_min, frequency_max]")
     frequency_min: float = key(1e-3, kind="float", unit="rad/s", gt=0.0, doc="Bode range, lower end")
     frequency_max: float = key(10.0, kind="float", unit="rad/s", type="float > frequency_min",
                                doc="Bode range, upper end")
@@ -117,17 +117,17 @@ class RegionsSpec:
         Names of the ``[[attacks]]`` it covers (empty: all that apply).
     speed : float or "ring"
         Equilibrium speed [m/s], or ``"ring"`` for the ring's equilibrium speed.
-    resolution : int, default 201
-        Grid points per axis.
+    n_grid : int, default 201
+        Grid points per axis (TOML ``resolution`` before 0.2).
     """
 
     enabled: bool = _enabled()
     attacks: tuple[str, ...] = key((), kind="names", type=_ATTACKS_DOC, default_text="attacks with `bounds`",
                                    doc="destabilising / degrading sets over each attack's bounds (Figs 3–4)")
     speed: float | str = key("ring", kind="speed", unit="m/s", gt=0.0, doc="operating speed")
-    resolution: int = key(201, kind="int", unit="points per axis", ge=3,
-                          api=(("stabtools.type2_region", "n_grid"),),
-                          doc="grid of the Type II regions and of the plots")
+    n_grid: int = key(201, kind="int", unit="points per axis", ge=3,
+                      api=(("stabtools.type2_region", "n_grid"),),
+                      doc="grid of the Type II regions and of the plots")
 
 
 @dataclass(frozen=True)
@@ -144,8 +144,8 @@ class WorstCaseSpec:
         Equilibrium speed [m/s], or ``"ring"`` for the ring's equilibrium speed.
     rdc_margin : float, default 1e-6
         Margin ε of the RDC [1/s², 1/s].
-    boundary_points : int, default 200
-        Points of each traced boundary.
+    n_grid : int, default 200
+        Points of each traced boundary (TOML ``boundary_points`` before 0.2).
     budget_speeds : tuple of float
         Speeds [m/s] of the minimal-budget curve.
     """
@@ -159,8 +159,8 @@ class WorstCaseSpec:
         api=tuple((f"{_WC}.{f}", "rdc_margin") for f in (
             "worst_attack", "stealthiest_attack", "minimal_budget", "trace_boundary", "worst_ring_attack")),
     )
-    boundary_points: int = key(200, kind="int", ge=2, api=((f"{_WC}.trace_boundary", "n_points"),),
-                               doc="points of the traced λ2 = 0 boundary")
+    n_grid: int = key(200, kind="int", ge=2, api=((f"{_WC}.trace_boundary", "n_grid"),),
+                      doc="points of the traced λ2 = 0 boundary")
     budget_speeds: tuple[float, ...] = key((5.0, 10.0, 15.0, 20.0, 25.0), kind="values", unit="m/s",
                                            gt=0.0, doc="speeds of the minimal-budget curve")
 
@@ -175,15 +175,15 @@ class MixedRingSpec:
         Run this analysis.
     attacks : tuple of str
         Names of the ``[[attacks]]`` it covers (empty: all that apply).
-    points : int, default 61
-        Sweep points per attack gain.
+    n_grid : int, default 61
+        Sweep points per attack gain (TOML ``points`` before 0.2).
     """
 
     enabled: bool = _enabled()
     attacks: tuple[str, ...] = key((), kind="names", type=_ATTACKS_DOC,
                                    default_text="attacks with bounds or values",
                                    doc="ring eigenvalues vs the attack (largest real part)")
-    points: int = key(61, kind="int", ge=2, doc="sweep points over the bounds")
+    n_grid: int = key(61, kind="int", ge=2, doc="sweep points over the bounds")
 
 
 @dataclass(frozen=True)

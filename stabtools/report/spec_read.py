@@ -11,16 +11,68 @@ May import: :mod:`stabtools.core.errors`, :mod:`stabtools.models.laws` (``Param`
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
-from stabtools.core.errors import ParameterError, SpecError
+from stabtools.core.deprecation import REMOVAL_VERSION
+from stabtools.core.errors import ParameterError, SpecError, SpecWarning
 from stabtools.models.laws import Param
 from stabtools.report import spec_fields as _fields
 
 _REQUIRED = object()
 _ROUND = 12  # decimals kept when expanding ranges (0.1 + 2*0.02 -> 0.14, not 0.14000000000000001)
 _UNSET = object()
+
+
+#: TOML keys renamed to the one vocabulary (CHANGELOG "One vocabulary"): table → {old key: new key}.  The old key
+#: is read for one release, with a one-line :class:`~stabtools.core.errors.SpecWarning`; giving both is an error.
+RENAMED_KEYS = {
+    "attacks": {"class": "attack"},
+    "analyses.single_vehicle": {"frequencies": "n_grid"},
+    "analyses.attack_regions": {"resolution": "n_grid"},
+    "analyses.worst_case": {"boundary_points": "n_grid"},
+    "analyses.mixed_ring": {"points": "n_grid"},
+}
+
+
+def _renamed_keys(data: dict) -> dict:
+    """``data`` (a whole spec) with the old keys of :data:`RENAMED_KEYS` renamed, in the base spec and in every
+    ``[sizes.*]`` overlay (whose ``attacks`` table is keyed by attack name); one SpecWarning per old key."""
+
+    def fix(table, path: str, renames: dict):
+        if not isinstance(table, dict) or not any(old in table for old in renames):
+            return table
+        out = dict(table)
+        for old, new in renames.items():
+            if old in out:
+                if new in out:
+                    raise _error(f"{path}.{old}", f"renamed '{new}'; give only '{new}'")
+                warnings.warn(f"{path}.{old}: renamed '{new}' (the old key is read until {REMOVAL_VERSION})",
+                              SpecWarning, stacklevel=2)
+                out[new] = out.pop(old)
+        return out
+
+    def fix_spec(spec, prefix: str):
+        if not isinstance(spec, dict):
+            return spec
+        out = dict(spec)
+        attacks = out.get("attacks")
+        if isinstance(attacks, list):
+            out["attacks"] = [fix(a, f"{prefix}attacks[{i}]", RENAMED_KEYS["attacks"]) for i, a in enumerate(attacks)]
+        elif isinstance(attacks, dict):
+            out["attacks"] = {n: fix(a, f"{prefix}attacks.{n}", RENAMED_KEYS["attacks"]) for n, a in attacks.items()}
+        analyses = out.get("analyses")
+        if isinstance(analyses, dict):
+            out["analyses"] = {n: fix(a, f"{prefix}analyses.{n}", RENAMED_KEYS.get(f"analyses.{n}", {}))
+                               for n, a in analyses.items()}
+        return out
+
+    out = fix_spec(data, "")
+    sizes = out.get("sizes")
+    if isinstance(sizes, dict):
+        out["sizes"] = {n: fix_spec(o, f"sizes.{n}.") for n, o in sizes.items()}
+    return out
 
 
 def _error(path: str, message: str) -> SpecError:

@@ -251,7 +251,7 @@ class AttackSpec:
     name : str
         Referenced by ``analyses.*.attacks``.
     kind : {"type1", "type2", "combined"}
-        TOML key ``class``.
+        TOML key ``attack`` (``class`` before 0.2).
     axes : dict
         Values per attack parameter as given (ranges expanded).
     combine : {"product", "zip"}
@@ -265,10 +265,10 @@ class AttackSpec:
     description : str
     """
 
-    name: str = key(kind="str", default_text='`"<class>-<index>"`',
+    name: str = key(kind="str", default_text='`"<attack>-<index>"`',
                     doc="unique; analyses refer to attacks by name")
     kind: str = key(
-        kind="str", toml="class", choices=tuple(ATTACK_PARAMS),
+        kind="str", toml="attack", choices=tuple(ATTACK_PARAMS),
         doc="`type1` (f + δ·v, eq. 2.7), `type2` (f(s(1+δ1), dv(1+δ2), v), eq. 2.11) or `combined` (both, "
         "Remark 4.1)",
     )
