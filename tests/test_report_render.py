@@ -34,6 +34,7 @@ from stabtools.report import (
     write_report,
 )
 from stabtools.report import writer as render
+from stabtools.report.blocks import load_css
 from stabtools.report.writer import MARKER
 
 
@@ -248,6 +249,23 @@ def test_html_is_self_contained_and_escaped(report, png):
     assert "<ul>\n<li>one</li>\n<li>two</li>\n</ul>" in doc  # markdown-it-py's layout
     assert '<td class="num">0.0912</td>' in doc and "<td>—</td>" in doc
     assert '<td class="why">horizon 1800 s (unstated)</td>' in doc
+
+
+def test_html_figures_enlarge_on_click_without_scripts(report):
+    # Each image links to its own #zoom-<name> target; the stylesheet's :target rules show it fixed over a
+    # backdrop that links back to the figure.  (The rendering itself is checked in Chromium: test_browser.py.)
+    doc = render_html(report)
+    names = [f.name for f in report.figures()]
+    assert names
+    for name in names:
+        block = doc[doc.index(f'<figure id="figure-{name}">'):]
+        block = block[:block.index("</figure>")]
+        assert f'<div class="zoom" id="zoom-{name}"><a class="zoom-open" href="#zoom-{name}"' in block
+        assert block.index('class="zoom-open"') < block.index("<img ") < block.index('class="zoom-close"')
+        assert f'<a class="zoom-close" href="#figure-{name}"' in block
+    css = load_css()
+    assert ".zoom:target .zoom-open" in css and ".zoom:target .zoom-close" in css and "position: fixed" in css
+    assert "<script" not in doc
 
 
 def test_html_neutralises_injection(png):

@@ -1,7 +1,7 @@
 """HTML rendering of a :class:`~stabtools.report.document.Report` (:func:`render_html`): one self-contained
-document (figures as base64 data URIs, inline CSS from ``templates/style.css``, no scripts); every text is
-escaped, links are kept only for safe schemes.  Markdown text blocks (tables included) are rendered by
-markdown-it-py (CommonMark + tables, raw HTML off).
+document (figures as base64 data URIs that enlarge on click through CSS ``:target`` rules, inline CSS from
+``templates/style.css``, no scripts); every text is escaped, links are kept only for safe schemes.  Markdown
+text blocks (tables included) are rendered by markdown-it-py (CommonMark + tables, raw HTML off).
 
 Layer ``report``.  Its only stabtools import is the block model and its templates (:mod:`stabtools.report.blocks`);
 the CSS comes from ``report/templates/style.css`` through :func:`~stabtools.report.blocks.load_css`.
@@ -77,12 +77,24 @@ def _html_table(table: Table, number: int, css_class: str = "") -> str:
 
 
 def _html_figure(fig: Figure, number: int) -> str:
+    """One figure with a CSS-only click-to-enlarge (no script, the image is embedded once).
+
+    The image is a link to ``#zoom-<name>``; while that fragment is the page's target the stylesheet shows
+    the image fixed over a dark backdrop at up to the window's size (its full resolution when it fits), and
+    the backdrop, a link back to ``#figure-<name>``, closes it (a click on the enlarged image falls through to
+    it).  Without the stylesheet (a notebook fragment) the links are inert.
+    """
     data = base64.b64encode(fig.png()).decode("ascii")
+    name = html.escape(fig.name, quote=True)
     alt = html.escape(fig.alt or fig.caption or fig.name, quote=True)
     caption = f"Figure {number}" + (f": {fig.caption}" if fig.caption else "")
     return (
-        f'<figure id="figure-{html.escape(fig.name)}">\n'
-        f'<img src="data:image/png;base64,{data}" alt="{alt}">\n'
+        f'<figure id="figure-{name}">\n'
+        f'<div class="zoom" id="zoom-{name}">'
+        f'<a class="zoom-open" href="#zoom-{name}" title="Click to enlarge">'
+        f'<img src="data:image/png;base64,{data}" alt="{alt}"></a>'
+        f'<a class="zoom-close" href="#figure-{name}" title="Close" aria-label="Close the enlarged figure"></a>'
+        f"</div>\n"
         f"<figcaption>{html.escape(caption)}</figcaption>\n</figure>"
     )
 
