@@ -16,7 +16,6 @@ from stabtools.linear.ring import analyze_ring, mixed_ring, ring_eigenvalues, ri
 from stabtools.linear.systems import (
     platoon_system,
     platoon_transfer_function,
-    ring_state_space,
     string_transfer_function,
 )
 from stabtools.linear.transfer import gain, peak_gain
@@ -113,3 +112,63 @@ def test_idm_transfer_function_from_linearize():
     lin = linearize(idm(), 20.0)
     g = lin.transfer_function()
     np.testing.assert_allclose(np.abs(g(1j * W)), gain(*lin.beta, W), rtol=1e-10)
+
+
+# -- the report's Bode and Nyquist figures (stabtools.plotting.systems) ------------------------------------
+
+
+def _closed_form_response(beta, w):
+    # G(iω) of eq. 3.1's transfer function evaluated directly from its polynomials (numpy, no python-control)
+    b1, b2, b3 = beta
+    s = 1j * np.asarray(w)
+    return (b2 * s + b1) / (s**2 + (b2 - b3) * s + b1)
+
+
+def test_bode_plot_draws_python_controls_response_and_marks_the_exact_peak():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from stabtools.plotting.systems import bode_plot
+
+    w = np.geomspace(1e-3, 10.0, 500)
+    pk = peak_gain(*PAPER_ACC)
+    fig = bode_plot({"ACC": string_transfer_function(*PAPER_ACC)}, frequency=w, peaks={"ACC": pk})
+    mag_ax, ph_ax = fig.axes
+    want = _closed_form_response(PAPER_ACC, w)
+    curve = mag_ax.get_lines()[0]
+    np.testing.assert_allclose(curve.get_ydata(), np.abs(want), rtol=1e-12)
+    np.testing.assert_allclose(ph_ax.get_lines()[0].get_ydata(), np.degrees(np.unwrap(np.angle(want))), atol=1e-9)
+    (dot,) = [ln for ln in mag_ax.get_lines() if ln.get_marker() == "o"]
+    assert dot.get_xdata()[0] == pk.frequency and dot.get_ydata()[0] == pk.linf_norm
+    # the exact peak is at least the sampled maximum (it is the supremum) and within the grid's resolution
+    assert pk.linf_norm >= np.abs(want).max() and pk.linf_norm == pytest.approx(np.abs(want).max(), rel=1e-4)
+    FigureCanvasAgg(fig).draw()
+    (legend,) = fig.legends
+    box = legend.get_window_extent()
+    assert all(box.y1 <= a.get_window_extent().y0 for a in fig.axes), "the legend is below the axes"
+
+
+def test_nyquist_plot_curve_is_g_of_i_omega_and_its_farthest_point_is_the_exact_peak():
+    from stabtools.plotting.systems import nyquist_plot
+
+    w = np.geomspace(1e-4, 10.0, 4000)
+    pk = peak_gain(*PAPER_ACC)
+    fig = nyquist_plot({"ACC": string_transfer_function(*PAPER_ACC)}, frequency=w, peaks={"ACC": pk})
+    ax = fig.axes[0]
+    lines = ax.get_lines()
+    circle, curve, mirror = lines[0], lines[2], lines[3]
+    np.testing.assert_allclose(np.hypot(circle.get_xdata(), circle.get_ydata()), 1.0, rtol=1e-12)
+    want = _closed_form_response(PAPER_ACC, w)
+    np.testing.assert_allclose(curve.get_xdata() + 1j * curve.get_ydata(), want, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(mirror.get_ydata(), -want.imag, atol=1e-14)
+    (dot,) = [ln for ln in lines if ln.get_marker() == "o"]
+    z = complex(dot.get_xdata()[0], dot.get_ydata()[0])
+    assert abs(z) == pytest.approx(pk.linf_norm, rel=1e-12)
+    assert abs(z) >= np.abs(want).max() * (1 - 1e-12)
+
+
+def test_exact_peak_gain_agrees_with_python_controls_linfnorm():
+    # control.linfnorm needs slycot's ab13dd; where it is installed it is an independent numerical norm.
+    pytest.importorskip("slycot", reason="control.linfnorm needs slycot (optional backend)")
+    for beta in (PAPER_ACC, (0.2, 0.6, -0.3), (0.05, 0.5, -0.4)):
+        norm, _ = control.linfnorm(string_transfer_function(*beta))
+        assert norm == pytest.approx(peak_gain(*beta).linf_norm, rel=1e-6)

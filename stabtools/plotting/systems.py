@@ -12,7 +12,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["frequency_response_plot", "ring_eigenvalue_plot"]
+__all__ = ["frequency_response_plot", "bode_plot", "nyquist_plot", "ring_eigenvalue_plot"]
 
 
 def _axes(ax):
@@ -69,6 +69,149 @@ def frequency_response_plot(systems: Mapping, *, frequency: np.ndarray | None = 
     ax.set_ylabel("|G(iω)|")
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def _marks_peak(pk) -> bool:
+    """Whether a PeakGain has a finite peak at ω > 0 to mark (stable poles, gain above the DC value)."""
+    return pk is not None and bool(pk.stable_poles) and float(pk.frequency) > 0 and np.isfinite(pk.linf_norm)
+
+
+def _legend_below(fig, ax, ncol: int):
+    """The axes' legend outside the axes (below them, or beside a caller's axes), so it never covers a curve."""
+    handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return
+    if fig.get_layout_engine() is not None:  # constrained layout: room is made below the axes
+        fig.legend(handles, labels, loc="outside lower center", ncol=max(1, min(ncol, len(handles))),
+                   fontsize=8, frameon=False)
+    else:  # the caller's axes: right of them
+        ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+
+
+def bode_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks: Mapping | None = None):
+    """Bode diagram (magnitude and phase) of python-control SISO systems, from ``control.frequency_response``.
+
+    The exact peak gain of each system (:func:`~stabtools.linear.transfer.peak_gain`, the closed form of
+    ``‖G‖∞`` over ω, eq. 3.1's transfer function) is marked on its magnitude curve with a dot and a dotted
+    drop line at ω*; the magnitude axis shows the string-stability bound ``|G| = 1``.  The legend is below
+    the axes.
+
+    Parameters
+    ----------
+    systems : mapping of label to control.LTI
+        E.g. ``{"OVRV": linearize(ovrv(), 15.0).transfer_function()}``.
+    frequency : ndarray, optional
+        Angular frequencies [rad/s]; default ``geomspace(1e-3, 3, 600)``.
+    peaks : mapping of label to PeakGain, optional
+        Exact peaks to mark on the matching curves (and to name in the legend).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two axes: magnitude ``|G(iω)|`` (log-log) and phase [deg] (semi-log), sharing ω.
+
+    Examples
+    --------
+    >>> from stabtools import linearize, ovrv
+    >>> from stabtools.plotting.systems import bode_plot
+    >>> fig = bode_plot({"OVRV": linearize(ovrv(), 15.0).transfer_function()})
+    >>> [a.get_ylabel() for a in fig.axes]
+    ['|G(iω)|', 'phase [deg]']
+    """
+    import control as ct
+    from matplotlib.figure import Figure
+
+    w = np.geomspace(1e-3, 3.0, 600) if frequency is None else np.asarray(frequency, dtype=float)
+    peaks = peaks or {}
+    fig = Figure(figsize=(6.4, 5.2), layout="constrained")
+    mag_ax, ph_ax = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
+    for k, (label, sys) in enumerate(systems.items()):
+        resp = ct.frequency_response(sys, w)
+        mag = np.asarray(resp.magnitude, dtype=float).reshape(-1)
+        phase = np.degrees(np.unwrap(np.asarray(resp.phase, dtype=float).reshape(-1)))
+        pk = peaks.get(label)
+        text = label if pk is None else f"{label}: ‖G‖∞ = {float(pk.hinf_norm):.5g}"
+        if _marks_peak(pk):
+            text += f" at ω* = {float(pk.frequency):.3g} rad/s"
+        color = f"C{k % 10}"
+        mag_ax.loglog(w, mag, color=color, label=text)
+        ph_ax.semilogx(w, phase, color=color)
+        if _marks_peak(pk):
+            mag_ax.plot([pk.frequency], [pk.linf_norm], "o", color=color, mec="k", ms=5, zorder=5)
+            mag_ax.axvline(float(pk.frequency), color=color, ls=":", lw=0.8)
+    mag_ax.axhline(1.0, color="0.4", lw=0.8, ls="--", label="|G| = 1 (string-stability bound)")
+    mag_ax.set_xlim(w[0], w[-1])
+    mag_ax.margins(y=0.08)
+    mag_ax.set_ylabel("|G(iω)|")
+    ph_ax.set_ylabel("phase [deg]")
+    ph_ax.set_xlabel("angular frequency ω [rad/s]")
+    for a in (mag_ax, ph_ax):
+        a.grid(True, which="both", alpha=0.3)
+    _legend_below(fig, mag_ax, 1)
+    return fig
+
+
+def nyquist_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks: Mapping | None = None, ax=None):
+    """Nyquist curves ``G(iω)`` of python-control SISO systems, from ``control.nyquist_response``.
+
+    Solid for ω > 0, dashed for the mirror image ω < 0; the unit circle ``|G| = 1`` (a string-stable system's
+    curve stays inside it, eq. 3.1's criterion ``‖G‖∞ ≤ 1``) and the critical point −1 are drawn; the exact peak
+    (the curve's point farthest from the origin, ``|G(iω*)| = ‖G‖∞``) is marked.  The legend is below the axes.
+
+    Parameters
+    ----------
+    systems : mapping of label to control.LTI
+        SISO systems.
+    frequency : ndarray, optional
+        Angular frequencies [rad/s] of the contour; default ``geomspace(1e-4, 10, 2000)``.
+    peaks : mapping of label to PeakGain, optional
+        Exact peaks (:func:`~stabtools.linear.transfer.peak_gain`) to mark, at ``G(iω*)``.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw on (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure holding the axes: the curves, the unit circle, the critical point and the peaks.
+
+    Examples
+    --------
+    >>> from stabtools import linearize, ovrv
+    >>> from stabtools.plotting.systems import nyquist_plot
+    >>> fig = nyquist_plot({"OVRV": linearize(ovrv(), 15.0).transfer_function()})
+    >>> fig.axes[0].get_xlabel()
+    'Re G(iω)'
+    """
+    import control as ct
+    from matplotlib.figure import Figure
+
+    w = np.geomspace(1e-4, 10.0, 2000) if frequency is None else np.asarray(frequency, dtype=float)
+    peaks = peaks or {}
+    if ax is None:
+        fig = Figure(figsize=(5.6, 5.6), layout="constrained")
+        ax = fig.add_subplot(1, 1, 1)
+    else:
+        fig = ax.figure
+    circle = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 361))
+    ax.plot(circle.real, circle.imag, color="0.4", lw=0.8, ls="--", label="|G| = 1")
+    ax.plot([-1.0], [0.0], "+", color="k", ms=9, mew=1.5, label="critical point −1")
+    for k, (label, sys) in enumerate(systems.items()):
+        g = np.asarray(ct.nyquist_response(sys, w).response, dtype=complex).reshape(-1)
+        color = f"C{k % 10}"
+        ax.plot(g.real, g.imag, color=color, label=f"{label} (ω > 0)")
+        ax.plot(g.real, -g.imag, color=color, ls=":", lw=0.8)
+        pk = peaks.get(label)
+        if _marks_peak(pk):
+            z = complex(sys(1j * float(pk.frequency)))
+            ax.plot([z.real], [z.imag], "o", color=color, mec="k", ms=5, zorder=5,
+                    label=f"{label}: |G(iω*)| = {float(pk.linf_norm):.5g}")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.06)
+    ax.set_xlabel("Re G(iω)")
+    ax.set_ylabel("Im G(iω)")
+    ax.grid(True, alpha=0.3)
+    _legend_below(fig, ax, 2)
     return fig
 
 
