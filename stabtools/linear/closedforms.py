@@ -84,7 +84,7 @@ def _fn(name: str):
         "theta_factor": (theta_factor_expr(), ()),
     }
     expr, args = exprs[name]
-    return sp.lambdify((*args, K1, K2, TAU), expr, modules="numpy")
+    return sp.lambdify((*args, K1, K2, TAU), expr, modules=np)  # module, not "numpy": no `from numpy import *`
 
 
 def _gains(k1, k2, tau):

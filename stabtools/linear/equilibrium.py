@@ -42,7 +42,7 @@ def _select_branch(model: CarFollowingModel, solutions, var: sp.Symbol, other: s
     for sol in solutions:
         if sp.count_ops(sol) > _MAX_OPS:
             continue
-        func = sp.lambdify((other, *model.symbols), sol, modules="numpy")
+        func = sp.lambdify((other, *model.symbols), sol, modules=np)  # module, not "numpy": no `from numpy import *`
         with np.errstate(all="ignore"):
             try:
                 vals = np.array([complex(func(x, *defaults.values())) for x in probes])

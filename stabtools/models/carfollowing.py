@@ -354,7 +354,9 @@ def _compile(expr: sp.Expr, symbols: tuple[sp.Symbol, ...]) -> CompiledModel:
     # equilibrium gap can be supplied separately.
     betas = tuple(sp.powsimp(sp.expand_power_base(sp.diff(expr, x).subs(DV, 0))) for x in (S, DV, V))
     args = (S, DV, V, *symbols)
-    mods = [{"Heaviside": _heaviside}, "numpy"]
+    # the numpy module itself, not "numpy": sympy's "numpy" namespace runs `from numpy import *`, which loads
+    # numpy.f2py, numpy.testing, ... (≈ 0.2 s of every process start); the generated code is the same
+    mods = [{"Heaviside": _heaviside}, np]
     text = sp.sstr(expr)
     f = _guarded(sp.lambdify(args, expr, modules=mods), text, broadcast=True)
     f0 = _guarded(sp.lambdify((S, V, *symbols), expr.subs(DV, 0), modules=mods), text, broadcast=True)

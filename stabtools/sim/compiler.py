@@ -25,7 +25,8 @@ _UNARY = {
 
 @lru_cache(maxsize=1024)
 def _lambdified(expr: sp.Expr, symbols: tuple[sp.Symbol, ...]) -> Callable:
-    mods = [{"Heaviside": lambda x, h0=0.5: np.heaviside(x, h0)}, "numpy"]
+    # the numpy module, not "numpy" (which runs `from numpy import *`, loading numpy.f2py, numpy.testing, ...)
+    mods = [{"Heaviside": lambda x, h0=0.5: np.heaviside(x, h0)}, np]
     return sp.lambdify(symbols, expr, modules=mods)
 
 
