@@ -76,16 +76,16 @@ def _section_parameters(ctx: ReportContext) -> Section:
 
 
 def _section_single_vehicle(ctx: ReportContext) -> Section:
-    from stabtools.plotting.linear import bode_magnitude_plot
+    from stabtools.plotting.systems import bode_plot, nyquist_plot
 
     cfg = ctx.spec.analyses.single_vehicle
     speed = ctx.speed(cfg.speed)
-    rows, betas, summary = [], {}, {}
+    rows, systems, peaks, summary = [], {}, {}, {}
     for name in cfg.models:
         model = ctx.spec.model(name)
         lin = linearize(model, speed)
         pk = peak_gain(*lin.beta)
-        betas[name] = lin.beta
+        systems[name], peaks[name] = lin.transfer_function(), pk
         summary[name] = {"speed": speed, "gap": lin.gap, "beta": list(lin.beta), "rdc_ok": lin.rdc.ok,
                          "rdc_failed": list(lin.rdc.failed), "lambda2": lin.lambda2,
                          "string_stable": lin.string_stable, "hinf_norm": float(pk.hinf_norm),
@@ -94,7 +94,12 @@ def _section_single_vehicle(ctx: ReportContext) -> Section:
                      lin.lambda2, lin.string_stable, float(pk.hinf_norm), float(pk.frequency)))
     ctx.summary["single_vehicle"] = summary
     w = np.geomspace(cfg.frequency_min, cfg.frequency_max, cfg.n_grid)
-    fig = _fig(bode_magnitude_plot(betas, frequency=w), "bode", "|G(iω)| of each model at the operating speed.")
+    fig = _fig(bode_plot(systems, frequency=w, peaks=peaks), "bode",
+               "Bode diagram of each model's G(s) at the operating speed (python-control's frequency response; "
+               "dot and dotted line: the exact peak ‖G‖∞ at ω*; dashed: |G| = 1, the string-stability bound).")
+    nyquist = _fig(nyquist_plot(systems, frequency=w, peaks=peaks), "nyquist",
+                   "Nyquist curves G(iω) of the same systems (python-control's Nyquist response; dotted: ω < 0). "
+                   "A string-stable G stays inside the unit circle; the dot is the exact peak |G(iω*)| = ‖G‖∞.")
     blocks = [
         Text(f"Linearisation at the operating speed v = {speed:.6g} m/s (the unattacked ring's equilibrium). "
              "β1 = ∂f/∂s, β2 = ∂f/∂Δv, β3 = ∂f/∂v (eq. 3.1); λ2 from eq. 3.2; G(s) = (β2 s + β1)/(s² + "
@@ -103,6 +108,7 @@ def _section_single_vehicle(ctx: ReportContext) -> Section:
                                 "RDC (eq. 3.1)", "λ2 (eq. 3.2)", "string stable", "‖G‖∞", "ω* [rad/s]"),
               tuple(rows), "Single-vehicle criteria."),
         fig,
+        nyquist,
     ]
     acc = ctx.spec.acc_model
     if ctx.spec.report.paper_comparison and _is_paper_ovrv(acc):

@@ -12,7 +12,7 @@ from collections.abc import Callable
 import matplotlib.figure as mfigure
 import numpy as np
 
-from stabtools.plotting.simulation import fundamental_diagram_plot, space_time_plot
+from stabtools.plotting.simulation import fundamental_diagram_plot, space_time_grid_plot
 from stabtools.regions.sets import attacked_lambda2_grid
 from stabtools.report import verdicts as V
 from stabtools.report.blocks import ComparisonRow, Section, Table, Text
@@ -103,25 +103,7 @@ def _choices_text(spec, **extra) -> Text:
 
 
 def _grid_figure(result, labels, title: str) -> mfigure.Figure:
-    n = len(labels)
-    cols = min(n, 5 if n > 4 else 2)
-    rows = int(np.ceil(n / cols))
-    fig = mfigure.Figure(figsize=(3.2 * cols, 2.6 * rows))
-    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
-    for b, ax in enumerate(axes):
-        if b >= n:
-            ax.set_visible(False)
-            continue
-        space_time_plot(result, scenario=b, ax=ax, linewidth=0.3)
-        ax.set_title(labels[b], fontsize=8)
-        ax.tick_params(labelsize=6)
-        ax.xaxis.label.set_size(7)
-        ax.yaxis.label.set_size(7)
-        if ax.get_legend() is not None and b:
-            ax.get_legend().remove()
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    return fig
+    return space_time_grid_plot(result, labels, title=title)
 
 
 def _section_simulations(ctx) -> Section:
@@ -141,8 +123,8 @@ def _section_simulations(ctx) -> Section:
         js = exp.to_json()
         summary[name] = {k: v for k, v in js.items() if k != "result"}
         blocks.append(_fig(_grid_figure(exp.result, exp.labels, f"Space-time diagrams: {name}"),
-                           f"spacetime-{name}", "Position along the ring vs time (green HDV, blue ACC, red "
-                                                "attacked ACC, × collision)."))
+                           f"spacetime-{name}", "Position along the ring vs time, coloured by speed (red "
+                                                "slow, green fast; dashed: attacked ACCs, × collision)."))
         rows = []
         for b, label in enumerate(exp.labels):
             col = exp.collisions[b]
