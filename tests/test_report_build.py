@@ -21,7 +21,7 @@ COMMITTED = ROOT / "reports" / "paper" / "summary.json"
 
 @pytest.fixture(scope="module")
 def reduced():
-    return build_report(size="reduced")
+    return build_report(size="reduced", jobs=2)
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +60,7 @@ def test_wall_clock_values_go_to_timings_json_not_summary(reduced, tmp_path):
     assert any(k.endswith(".solve_time") for k in reduced.timings["solve_time_s"])
     out = write_report(reduced, tmp_path / "rep", formats=("md",))
     timings = json.loads((out / "timings.json").read_text())
-    assert set(timings) == {"analyses_s", "solve_time_s"}
+    assert set(timings) == {"analyses_s", "solve_time_s", "jobs"} and timings["jobs"] == 2
 
 
 def test_pop_wall_clock_moves_nested_values_by_path():
@@ -73,7 +73,8 @@ def test_pop_wall_clock_moves_nested_values_by_path():
 
 @pytest.mark.slow
 def test_same_spec_gives_byte_identical_summary_json(reduced, tmp_path):
-    again = build_report(size="reduced")
+    # also across worker counts: the fixture ran its units on 2 processes, this build in one
+    again = build_report(size="reduced", jobs=1)
     a = write_report(reduced, tmp_path / "a", formats=("md",))
     b = write_report(again, tmp_path / "b", formats=("md",))
     assert (a / "summary.json").read_bytes() == (b / "summary.json").read_bytes()
@@ -237,3 +238,75 @@ def test_other_shipped_specs_build(name, tmp_path):
     assert s["mixed_ring"]["baseline"]["max_real_eig"] == pytest.approx(analyze_ring(spec.ring_at()).max_real_eig)
     if name == "custom_acc":
         assert "unstructured" in s["simulations"] and "unstructured" in s["ttc_table"]
+
+
+# A 10-vehicle ring with two simulated attacks (the per-attack units), a TTC table, fundamental diagrams and the
+# energy section: seconds per build.
+TINY = """
+schema = 1
+[ring]
+vehicles = 10
+length = 350.0
+acc_every = 2
+[simulation]
+dt = 0.2
+duration = 60.0
+warmup = 20.0
+[[attacks]]
+name = "t1"
+class = "type1"
+delta = [0.0, 0.1]
+[[attacks]]
+name = "t2"
+class = "type2"
+delta1 = [0.0, 0.3]
+delta2 = [0.0]
+[analyses]
+single_vehicle = false
+attack_regions = false
+worst_case = false
+mixed_ring = false
+prediction_vs_simulation = false
+[analyses.fundamental_diagrams]
+lengths = [300.0, 400.0]
+duration = 60.0
+warmup = 20.0
+"""
+
+
+def test_units_split_per_attack_and_merge_identically_for_any_jobs(tmp_path):
+    from stabtools.report.build import plan_units
+    from stabtools.report.spec import load_spec
+
+    spec = load_spec(TINY)
+    units = plan_units(spec)
+    assert units == [("simulations", "t1"), ("simulations", "t2"), ("ttc_table", None),
+                     ("fundamental_diagrams", "t1"), ("fundamental_diagrams", "t2"), ("energy", "t1"),
+                     ("energy", "t2")]
+    one, two = build_report(spec, jobs=1), build_report(spec, jobs=2)
+    a = write_report(one, tmp_path / "a", formats=("md",))
+    b = write_report(two, tmp_path / "b", formats=("md",))
+    assert (a / "summary.json").read_bytes() == (b / "summary.json").read_bytes()
+    assert (a / "report.md").read_bytes() == (b / "report.md").read_bytes()
+    # merged in attack order, as one serial section would have written them
+    assert list(one.summary["fundamental_diagrams"]) == ["t1", "t2"]
+    assert list(one.summary["energy"])[-2:] == ["t1", "t2"]
+    titles = [s.title for s in one.sections]
+    assert titles.count("Space-time diagrams") == 1 and one.timings["jobs"] == 1
+    sim = next(s for s in one.sections if s.title == "Space-time diagrams")
+    assert sum(getattr(blk, "markdown", "").startswith("Simulation choices") for blk in sim.blocks) == 1
+
+
+def test_jobs_errors_are_one_line(capsys):
+    from stabtools.cli.report import MAX_JOBS as CLI_MAX
+    from stabtools.report.build import MAX_JOBS, check_jobs
+    from stabtools.report.spec_sections import _MAX_JOBS
+
+    assert CLI_MAX == MAX_JOBS == _MAX_JOBS
+    with pytest.raises(ValueError, match=r"'jobs' parameter must be an integer in \[1, 256\]\. Got 0"):
+        build_report(TINY, jobs=0)
+    assert check_jobs(None) is None and check_jobs(3) == 3
+    for argv in (["--jobs", "0"], ["--jobs", "x"], ["--scheduler", "tcp://h:1", "--dask-local", "2"]):
+        assert main(["report", "--size", "reduced", "--quiet", *argv]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err

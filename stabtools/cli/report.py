@@ -12,13 +12,16 @@ import sys
 import warnings
 from pathlib import Path
 
-from stabtools.cli._common import check_output_dir, limits_from_args, read_input_file
+from stabtools.cli._common import check_output_dir, integer, limits_from_args, read_input_file
 from stabtools.core.errors import ParameterError
 
 HELP = "run a TOML scenario (default: reproduce the seed paper) and write report.md/.html, figures, summary.json"
 
 #: Output formats (the library's ``FORMATS``; a test checks they agree) — listed here so ``--help`` is instant.
 FORMAT_NAMES = ("md", "html")
+
+#: Largest ``--jobs`` (the builder's ``MAX_JOBS``; a test checks they agree) — here so ``--help`` is instant.
+MAX_JOBS = 256
 
 #: The specs shipped as package data (``stabtools/data/<name>.toml``, copies of ``reports/<name>.toml``).
 EXAMPLES = ("paper", "calibration", "custom_acc")
@@ -58,6 +61,14 @@ def add_arguments(parser) -> None:
                         help=f"comma-separated formats among {','.join(FORMAT_NAMES)} (default: the spec's)")
     parser.add_argument("--size", default=None, help="spec size: 'paper' (default) or e.g. 'reduced'")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--jobs", type=integer, default=None, metavar="N",
+                        help="worker processes for the analyses (default: the spec's report.jobs, else all cores;"
+                        " 1: in this process); the report is the same for any N")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--scheduler", metavar="URL", default=None,
+                       help='run the analyses on a Dask cluster, e.g. tcp://host:8786 (pip install "stabtools[dask]")')
+    group.add_argument("--dask-local", type=integer, default=None, metavar="N",
+                       help="run the analyses on a local Dask cluster of N worker processes")
 
 
 def parse_formats(text: str | None, default=None) -> tuple[str, ...] | None:
@@ -98,6 +109,9 @@ def check_spec_file(path: str, limits) -> None:
 
 def run(args) -> int:
     limits = limits_from_args(args)
+    jobs = getattr(args, "jobs", None)
+    if jobs is not None and not 1 <= jobs <= MAX_JOBS:
+        raise ParameterError(f"--jobs: must be in [1, {MAX_JOBS}]. Got {jobs} instead.")
     formats = parse_formats(args.format)
     check_output_dir(args.out, "--out")
     example = getattr(args, "example", None)
@@ -116,7 +130,8 @@ def run(args) -> int:
         print(f"stabtools: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
     if formats is None:
         formats = parse_formats(",".join(spec.report.formats))
-    report = build_report(spec, quiet=args.quiet)
+    report = build_report(spec, quiet=args.quiet, jobs=jobs,
+                          scheduler=getattr(args, "scheduler", None), dask_local=getattr(args, "dask_local", None))
     out = write_report(report, args.out, formats)
     if not args.quiet:
         print(f"report written to {out}", file=sys.stderr)

@@ -2,30 +2,48 @@
 
 Each ``_section_*`` function runs one analysis of the spec through the public library functions, and returns
 a :class:`Section` plus the numbers it shows (for ``summary.json``) and its paper-vs-ours comparison rows; the
-analytic ones live in :mod:`stabtools.report.sections`, the simulated ones in :mod:`stabtools.report.simsections`.
-This module owns :func:`build_report`, :func:`run_report`, the ``SECTIONS`` wiring, the paper-vs-ours section and
-the move of wall-clock values to ``timings.json``.  May import: :mod:`stabtools.report` modules below it
-(``sections``, ``simsections`` inside :func:`_sim_sections`, ``context``, ``blocks``, ``document``, ``spec``,
-``writer``) and numpy.
+analytic ones live in :mod:`stabtools.report.sections`, the simulated ones in :mod:`stabtools.report.simsections`
+and the parameter sweep in :mod:`stabtools.report.sweepsection`.
+This module owns :func:`build_report`, :func:`run_report`, the ``SECTIONS`` wiring, the units of work a build
+is split into (:func:`plan_units`, :func:`run_unit`, :class:`UnitResult`), their merge, the paper-vs-ours
+section and the move of wall-clock values to ``timings.json``.  May import: :mod:`stabtools.report` modules
+below it (``sections``, ``simsections`` and ``sweepsection`` inside :func:`_sim_sections`, ``context``,
+``blocks``, ``document``, ``spec``, ``writer``), :mod:`stabtools.studies.sweep` (its executor factory) and numpy.
 Rendering (:mod:`stabtools.report.render`) and plotting (:mod:`stabtools.plotting`) only consume these results.
+
+Parallel builds
+---------------
+A build is a list of *units*: one per enabled analysis, except that the analyses whose attacks are
+independent (space-time diagrams, fundamental diagrams, energy) get one unit per attack, and the TTC table's
+sensitivity study is a unit of its own.  Each unit runs in a fresh :class:`ReportContext` (in this process or
+in a worker) and returns a :class:`UnitResult` (its section, the ``summary`` keys it set, its comparison rows,
+warnings and time); nothing is shared between units.  The results are merged in the fixed unit order, so
+``summary.json`` is byte-identical for any ``jobs`` and executor.  ``jobs = 1`` runs the units here;
+``jobs = N`` on a :class:`concurrent.futures.ProcessPoolExecutor` of ``N`` processes (default: all cores);
+``scheduler=`` / ``dask_local=`` on a Dask cluster (``stabtools[dask]``; see :mod:`stabtools.studies.sweep`).
 
 ``summary.json`` key paths (under ``"summary"``) are documented in ``reports/README.md``:
 ``parameters``, ``assumptions``, ``single_vehicle.<model>``, ``attack_regions.<attack>``,
 ``worst_case.<attack>``, ``mixed_ring.<attack>``, ``simulations.<attack>``, ``ttc_table.<attack>``,
-``fundamental_diagrams.<attack>``, ``prediction_vs_simulation``, ``paper_comparison`` (every row of the
-comparison tables); wall-clock values (per-analysis times, solver ``solve_time``) go to ``timings.json``.
+``fundamental_diagrams.<attack>``, ``prediction_vs_simulation``, ``sweep``, ``paper_comparison`` (every row
+of the comparison tables); wall-clock values (per-analysis times, solver ``solve_time``) go to ``timings.json``.
 """
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import dataclasses
+import os
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from stabtools import __version__
+from stabtools.core.errors import ParameterError
 from stabtools.report.blocks import Comparison, Section, Text
 from stabtools.report.context import UNSTATED, ReportContext
 from stabtools.report.document import Report
@@ -40,7 +58,10 @@ from stabtools.report.sections import (
 from stabtools.report.spec import Scenario, load_spec
 from stabtools.report.writer import progress, write_report
 
-__all__ = ["build_report", "run_report", "ReportContext"]
+__all__ = ["build_report", "run_report", "ReportContext", "UnitResult", "plan_units", "run_unit", "MAX_JOBS"]
+
+#: Largest accepted ``jobs``.
+MAX_JOBS = 256
 
 # -- analytic sections: stabtools.report.sections; simulation-based: stabtools.report.simsections -------------
 
@@ -50,6 +71,45 @@ SECTIONS: dict[str, Callable[[ReportContext], Section]] = {
     "worst_case": _section_worst_case,
     "mixed_ring": _section_mixed_ring,
 }
+
+#: Analyses whose attacks are simulated independently of each other: one unit of work per attack.
+PER_ATTACK = ("simulations", "fundamental_diagrams", "energy")
+#: The part name of the TTC table's sensitivity study (a unit of its own).
+SENSITIVITY = "sensitivity"
+
+
+@dataclass(frozen=True)
+class UnitResult:
+    """What one unit of a build returns (picklable: it may come back from a worker process).
+
+    Attributes
+    ----------
+    name : str
+        The analysis (``"fundamental_diagrams"``).
+    part : str or None
+        The attack of a per-attack unit, ``"sensitivity"``, or None for a whole analysis.
+    section : Section
+        The unit's section (its figures are PNG bytes).
+    summary : dict
+        The ``summary.json`` keys the unit set, in the order it set them.
+    comparisons : tuple of (str, ComparisonRow)
+        Its paper-vs-ours rows with their section labels.
+    warnings : tuple of str
+        ``"Category: message"`` of every warning it raised (RuntimeWarning of NaN arithmetic excluded).
+    seconds : float
+        Wall time of the unit [s].
+    files : dict of str to str
+        Extra data files it produced (``data/<name>`` → text).
+    """
+
+    name: str
+    part: str | None
+    section: Section
+    summary: dict
+    comparisons: tuple
+    warnings: tuple[str, ...]
+    seconds: float
+    files: dict = dataclasses.field(default_factory=dict)
 
 
 def _comparison_section(ctx: ReportContext) -> Section:
@@ -63,36 +123,255 @@ def _comparison_section(ctx: ReportContext) -> Section:
     ), anchor="paper-vs-ours")
 
 
-def build_report(spec: Scenario | str | Path | None = None, *, size: str | None = None, quiet: bool = True) -> Report:
+def plan_units(spec: Scenario) -> list[tuple[str, str | None]]:
+    """The units of work of a build of ``spec``, in merge (report) order.
+
+    Parameters
+    ----------
+    spec : Scenario
+        The validated spec.
+
+    Returns
+    -------
+    list of (str, str or None)
+        ``(analysis, part)``: ``part`` is an attack name for the analyses of :data:`PER_ATTACK` with more than
+        one attack, :data:`SENSITIVITY` for the TTC table's sensitivity study, otherwise None.
+    """
+    sims = _sim_sections()
+    out: list[tuple[str, str | None]] = []
+    for name in spec.analyses.enabled():
+        if name not in SECTIONS and name not in sims:
+            continue
+        attacks = getattr(getattr(spec.analyses, name), "attacks", ())
+        if name in PER_ATTACK and len(attacks) > 1:
+            out.extend((name, a) for a in attacks)
+        elif name == "ttc_table" and _has_sensitivity(spec):
+            out.extend(((name, None), (name, SENSITIVITY)))
+        else:
+            out.append((name, None))
+    if "sweep" in sims and getattr(spec, "sweep", None) is not None and spec.sweep.enabled:
+        out.append(("sweep", None))
+    return out
+
+
+def _has_sensitivity(spec: Scenario) -> bool:
+    return bool(spec.report.paper_comparison and spec.analyses.simulations.attacks)
+
+
+def _with_attacks(spec: Scenario, name: str, attacks: tuple) -> Scenario:
+    cfg = getattr(spec.analyses, name)
+    analyses = dataclasses.replace(spec.analyses, **{name: dataclasses.replace(cfg, attacks=attacks)})
+    return dataclasses.replace(spec, analyses=analyses)
+
+
+def _unit_spec(spec: Scenario, name: str, part: str | None) -> Scenario:
+    """The spec a unit runs: restricted to its attack (per-attack units); for the TTC table without its
+    sensitivity study (a unit of its own), without the simulation attacks that study reads (the TTC table reads
+    nothing else of ``analyses.simulations``)."""
+    if name == "ttc_table" and part is None and _has_sensitivity(spec):
+        return _with_attacks(spec, "simulations", ())
+    if part is None or part == SENSITIVITY or name not in PER_ATTACK:
+        return spec
+    return _with_attacks(spec, name, (part,))
+
+
+def run_unit(spec: Scenario, name: str, part: str | None = None) -> UnitResult:
+    """Run one unit of a build in a fresh :class:`ReportContext` and return everything it produced.
+
+    Parameters
+    ----------
+    spec : Scenario
+        The validated spec.
+    name : str
+        The analysis (a key of ``SECTIONS``, of the simulated sections, or ``"sweep"``).
+    part : str, optional
+        An attack name (per-attack units) or :data:`SENSITIVITY`.
+
+    Returns
+    -------
+    UnitResult
+
+    Raises
+    ------
+    ParameterError
+        An unknown analysis name.
+    """
+    sims = _sim_sections()
+    if name not in SECTIONS and name not in sims:
+        raise ParameterError(f"unknown analysis '{name}'; choose from {', '.join([*SECTIONS, *sims])}")
+    ctx = ReportContext(_unit_spec(spec, name, part), quiet=True)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        warnings.simplefilter("ignore", category=RuntimeWarning)  # numpy NaN arithmetic on masked points
+        if part == SENSITIVITY:
+            from stabtools.report.simsections import _sensitivity_block
+
+            section = _sensitivity_block(ctx)
+        else:
+            section = (SECTIONS.get(name) or sims[name])(ctx)
+    notes = tuple(sorted({f"{w.category.__name__}: {w.message}" for w in caught}))
+    return UnitResult(name, part, section, dict(ctx.summary), tuple(ctx.comparisons), notes,
+                      time.perf_counter() - t0, dict(ctx.files))
+
+
+def _run_payload(payload: tuple) -> UnitResult:
+    return run_unit(*payload)
+
+
+def _merge_group(results: list[UnitResult]) -> tuple[Section, dict, list, list[str]]:
+    """One analysis from its units (in unit order): blocks concatenated (a block equal to an earlier one, such
+    as the shared choices text, kept once), summaries merged key by key, comparisons and warnings joined."""
+    main = [r for r in results if r.part != SENSITIVITY]
+    sens = [r for r in results if r.part == SENSITIVITY]
+    blocks: list = []
+    for r in main:
+        blocks.extend(b for b in r.section.blocks if b not in blocks)
+    blocks.extend(r.section for r in sens)
+    first = main[0].section
+    section = Section(first.title, tuple(blocks), anchor=first.anchor)
+    summary: dict = {}
+    for r in (*sens, *main):  # serial order: the sensitivity study wrote its key before the TTC table's
+        for key, value in r.summary.items():
+            if isinstance(value, dict) and isinstance(summary.get(key), dict):
+                summary[key].update(value)
+            else:
+                summary[key] = value
+    comparisons = [c for r in (*main, *sens) for c in r.comparisons]
+    notes = sorted({w for r in results for w in r.warnings})
+    return section, summary, comparisons, notes
+
+
+def check_jobs(jobs, *, field: str = "jobs") -> int | None:
+    """``jobs`` as an int in ``[1, MAX_JOBS]`` (None: all cores).
+
+    Parameters
+    ----------
+    jobs : int or None
+        Worker processes of a build.
+    field : str
+        Name in the message (``"--jobs"``, ``"report.jobs"``).
+
+    Returns
+    -------
+    int or None
+
+    Raises
+    ------
+    ParameterError
+        Not an integer in ``[1, MAX_JOBS]``.
+    """
+    if jobs is None:
+        return None
+    if isinstance(jobs, bool) or not isinstance(jobs, int | np.integer) or not 1 <= jobs <= MAX_JOBS:
+        raise ParameterError(f"The '{field}' parameter must be an integer in [1, {MAX_JOBS}]. Got {jobs!r} "
+                             "instead.")
+    return int(jobs)
+
+
+def _executor(jobs: int, n_units: int, scheduler, dask_local):
+    """``(executor or None, cleanup or None)`` for the build (None: run the units in this process)."""
+    if scheduler is None and dask_local is None and (jobs <= 1 or n_units <= 1):
+        return None, None
+    from stabtools.studies.sweep import _make_executor
+
+    workers = None if (scheduler is not None or dask_local is not None) else min(jobs, n_units)
+    return _make_executor(workers, None, scheduler, dask_local)
+
+
+def _run_units(spec: Scenario, units: list, *, jobs: int, scheduler, dask_local, quiet: bool) -> list[UnitResult]:
+    """Every unit's result, in unit order; the slowest-looking units are submitted first."""
+    pool, cleanup = _executor(jobs, len(units), scheduler, dask_local)
+    bar = progress(total=len(units), desc="report", quiet=quiet)
+    try:
+        if pool is None:
+            out = []
+            for name, part in units:
+                out.append(run_unit(spec, name, part))
+                bar.update()
+            return out
+        order = sorted(range(len(units)), key=lambda i: -_COST.get(units[i][0], 1.0))
+        futures = {pool.submit(_run_payload, (spec, *units[i])): i for i in order}
+        results: dict[int, UnitResult] = {}
+        try:
+            for fut in cf.as_completed(futures):
+                results[futures[fut]] = fut.result()
+                bar.update()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+        return [results[i] for i in range(len(units))]
+    finally:
+        bar.close()
+        if cleanup is not None:
+            cleanup()
+
+
+#: Relative cost of the analyses at paper size (submission order of a parallel build; not a timing claim).
+_COST = {"fundamental_diagrams": 10.0, "energy": 6.0, "ttc_table": 5.0, "simulations": 4.0,
+         "prediction_vs_simulation": 3.0, "attack_regions": 2.0, "mixed_ring": 2.0, "sweep": 3.0}
+
+
+def build_report(spec: Scenario | str | Path | None = None, *, size: str | None = None, quiet: bool = True,
+                 jobs: int | None = None, scheduler: str | None = None, dask_local: int | None = None) -> Report:
     """Run every enabled analysis of ``spec`` (default: the packaged paper spec) and assemble the report.
 
     Parameters
     ----------
     spec : Scenario, path, TOML text or None
+        The scenario (None: ``reports/paper.toml``).
     size : str, optional
         ``"paper"`` or a ``[sizes.<name>]`` overlay such as ``"reduced"``.
     quiet : bool
         No progress bar.
+    jobs : int, optional
+        Worker processes for the units of the build (module docstring); default the spec's ``report.jobs``,
+        else ``os.cpu_count()``.  ``1`` runs everything in this process.  The report is the same for any value.
+    scheduler : str, optional
+        Address of a Dask scheduler (``"tcp://host:8786"``) to run the units on.
+    dask_local : int, optional
+        Start a local Dask cluster of this many worker processes for the build.
+
+    Returns
+    -------
+    Report
+        Sections, ``summary`` (``summary.json``), ``meta`` and ``timings`` (``timings.json``: per-analysis
+        seconds summed over its units, ``total`` the wall time, and the solvers' ``solve_time`` values).
+
+    Raises
+    ------
+    SpecError
+        An invalid spec (message starts with the key path).
+    ParameterError
+        An invalid ``jobs`` / ``dask_local``, or both ``scheduler`` and ``dask_local``.
     """
     if not isinstance(spec, Scenario):
         spec = load_spec(spec, size=size)
     elif size is not None and size != spec.size:
         spec = spec.with_size(size)
+    jobs = check_jobs(jobs)
+    if jobs is None:
+        jobs = check_jobs(getattr(spec.report, "jobs", None), field="report.jobs") or os.cpu_count() or 1
+    if scheduler is not None and dask_local is not None:
+        raise ParameterError("give at most one of scheduler= and dask_local=")
     ctx = ReportContext(spec, quiet=quiet)
     t_start = time.perf_counter()
     sections = [_section_parameters(ctx)]
-    todo = [n for n in spec.analyses.enabled() if n in SECTIONS or n in _sim_sections()]
-    for name in progress(todo, desc="report", quiet=quiet):
-        t0 = time.perf_counter()
-        func = SECTIONS.get(name) or _sim_sections()[name]
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            warnings.simplefilter("ignore", category=RuntimeWarning)  # numpy NaN arithmetic on masked points
-            sections.append(func(ctx))
-        notes = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
+    units = plan_units(spec)
+    results = _run_units(spec, units, jobs=jobs, scheduler=scheduler, dask_local=dask_local, quiet=quiet)
+    todo = list(dict.fromkeys(name for name, _ in units))
+    for name in todo:
+        group = [r for r in results if r.name == name]
+        section, summary, comparisons, notes = _merge_group(group)
+        sections.append(section)
+        ctx.summary.update(summary)
+        ctx.comparisons.extend(comparisons)
         if notes:
             ctx.summary.setdefault("warnings", {})[name] = notes
-        ctx.timings[name] = time.perf_counter() - t0
+        ctx.timings[name] = sum(r.seconds for r in group)
+        for r in group:
+            ctx.files.update(r.files)
     if spec.report.paper_comparison:
         sections.append(_section_errata(ctx))
     if ctx.summary.get("warnings"):
@@ -102,10 +381,11 @@ def build_report(spec: Scenario | str | Path | None = None, *, size: str | None 
     if ctx.comparisons:
         sections.insert(1, _comparison_section(ctx))
     ctx.timings["total"] = time.perf_counter() - t_start
-    timings = {"analyses_s": dict(ctx.timings), "solve_time_s": _pop_wall_clock(ctx.summary)}
+    timings = {"analyses_s": dict(ctx.timings), "solve_time_s": _pop_wall_clock(ctx.summary), "jobs": jobs}
     meta = {"stabtools": __version__, "spec": spec.source, "size": spec.size,
-            "numpy": np.__version__, "analyses": list(todo)}
-    return Report(spec.report.title, tuple(sections), ctx.summary, spec.report.description, meta, timings)
+            "numpy": np.__version__, "analyses": todo}
+    return Report(spec.report.title, tuple(sections), ctx.summary, spec.report.description, meta, timings,
+                  dict(ctx.files))
 
 
 #: Keys of wall-clock values inside result summaries (moved to ``timings.json``).
@@ -133,16 +413,38 @@ def _sim_sections() -> dict[str, Callable[[ReportContext], Section]]:
         from stabtools.report import simsections
     except ImportError:  # pragma: no cover - the simulation sections ship with the package
         return {}
-    return simsections.SECTIONS
+    out = dict(simsections.SECTIONS)
+    try:
+        from stabtools.report.sweepsection import section_sweep
+    except ImportError:  # pragma: no cover - ships with the package
+        return out
+    out["sweep"] = section_sweep
+    return out
 
 
 def run_report(spec=None, out_dir: str | Path = "report-out", *, formats=None, size: str | None = None,
-               quiet: bool = True) -> Path:
-    """Build the report of ``spec`` and write it atomically to ``out_dir``; return the directory."""
-    report = build_report(spec, size=size, quiet=quiet)
+               quiet: bool = True, jobs: int | None = None, scheduler: str | None = None,
+               dask_local: int | None = None) -> Path:
+    """Build the report of ``spec`` and write it atomically to ``out_dir``; return the directory.
+
+    Parameters
+    ----------
+    spec : Scenario, path, TOML text or None
+        As :func:`build_report`.
+    out_dir : str or Path
+        Output directory (replaced atomically).
+    formats : sequence of {"md", "html"}, optional
+        Documents to write (default: the spec's).
+    size, quiet, jobs, scheduler, dask_local
+        As :func:`build_report`.
+
+    Returns
+    -------
+    Path
+    """
+    report = build_report(spec, size=size, quiet=quiet, jobs=jobs, scheduler=scheduler, dask_local=dask_local)
     fmts = tuple(formats) if formats else None
     if fmts is None:
         sp = spec if isinstance(spec, Scenario) else None
         fmts = sp.report.formats if sp else ("md", "html")
     return write_report(report, out_dir, fmts)
-

@@ -32,6 +32,7 @@ from stabtools.report.spec_types import (
     RingSpec,
     ScheduleSpec,
     SimulationSpec,
+    SweepSpec,
 )
 
 __all__ = ["schema_tables", "update_readme", "main"]
@@ -85,7 +86,7 @@ def schema_tables() -> dict[str, str]:
     -------
     dict of str to str
         Section name (``top``, ``models``, ``ring``, ``attacks``, ``schedule``, ``simulation``, ``analyses``,
-        ``report``) to its Markdown table.
+        ``report``, ``sweep``) to its Markdown table.
     """
     analyses = []
     for name in ANALYSES:
@@ -105,6 +106,7 @@ def schema_tables() -> dict[str, str]:
         "simulation": _table(_rows(SimulationSpec, nested={"perturbation": PerturbationSpec})),
         "analyses": _table(analyses, lead=("analysis",)),
         "report": _table(_rows(ReportSpec), _SHORT),
+        "sweep": _table(_rows(SweepSpec)),
     }
 
 

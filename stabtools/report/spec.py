@@ -66,6 +66,7 @@ from stabtools.report.spec_sections import (
     _report,
     _ring,
     _simulation,
+    _sweep,
 )
 from stabtools.report.spec_types import *  # noqa: F403  (re-exported: the section dataclasses, schema constants)
 from stabtools.report.spec_types import BASE_SIZE, SCHEMA_VERSION, AttackSpec
@@ -94,6 +95,8 @@ class Scenario:
         Every model defined or referenced (built-ins referenced by name included).
     ring, attacks, simulation, analyses, report
         The sections.
+    sweep : SweepSpec or None
+        The ``[sweep]`` table (None when the spec has none).
     """
 
     source: str
@@ -106,6 +109,7 @@ class Scenario:
     analyses: spec_types.AnalysesSpec
     report: spec_types.ReportSpec
     raw: dict = field(repr=False, compare=False, default_factory=dict)
+    sweep: spec_types.SweepSpec | None = None
 
     # -- look-ups ------------------------------------------------------------------------------------------
     def model(self, name: str) -> CarFollowingModel:
@@ -473,6 +477,7 @@ def _validate(data: dict, name: str, size: str, sizes: tuple, raw: dict, *, chec
     attacks = _attacks(top.raw("attacks", []), simulation)
     analyses = _analyses(top.raw("analyses", {}), models, ring, attacks, simulation)
     report = _report(top.table("report", _REPORT_KEYS), size)
+    sweep = _sweep(top.raw("sweep", None), models, ring, simulation)
     used = {ring.hdv, ring.acc, *analyses.single_vehicle.models}
     scenario = Scenario(
         name,
@@ -485,6 +490,7 @@ def _validate(data: dict, name: str, size: str, sizes: tuple, raw: dict, *, chec
         analyses,
         report,
         raw,
+        sweep,
     )
     if check:
         _physical_checks(scenario)

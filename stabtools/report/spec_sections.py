@@ -28,6 +28,7 @@ from stabtools.report.spec_types import (
     ATTACK_PARAMS,
     ATTACK_VALUE_KEYS,
     MODEL_EXTRA_KEYS,
+    SWEEP_ATTACKS,
     TOP_KEYS,
     VEHICLE_CLASSES,
     AnalysesSpec,
@@ -45,6 +46,7 @@ from stabtools.report.spec_types import (
     SimulationSpec,
     SimulationsSpec,
     SingleVehicleSpec,
+    SweepSpec,
     TTCTableSpec,
     WorstCaseSpec,
 )
@@ -59,6 +61,10 @@ _SCHEDULE_KEYS = toml_keys(ScheduleSpec)
 _SIM_KEYS = toml_keys(SimulationSpec)
 _PERTURBATION_KEYS = toml_keys(PerturbationSpec)
 _REPORT_KEYS = toml_keys(ReportSpec)
+_SWEEP_KEYS = toml_keys(SweepSpec)
+#: Sweep fields whose values are names, with the names they take (the others are numbers).
+_SWEEP_NAME_FIELDS = {"attack": SWEEP_ATTACKS, "initial": ("uniform", "equilibrium"), "hdv_model": tuple(MODELS),
+                      "acc_model": tuple(MODELS)}
 #: Largest ``report.jobs`` (the builder's ``MAX_JOBS``; a test checks they agree).
 _MAX_JOBS = 256
 
@@ -548,3 +554,131 @@ def _report(t: _Table, size: str) -> ReportSpec:
     if jobs is not None and jobs > _MAX_JOBS:
         raise _error(t.sub("jobs"), f"must be <= {_MAX_JOBS}. Got {jobs} instead.")
     return ReportSpec(title, description, tuple(formats), size, t.read(ReportSpec, "paper_comparison"), jobs)
+
+
+# -- [sweep] ----------------------------------------------------------------------------------------------------
+
+
+def _sweep_axes(t: _Table) -> dict[str, tuple]:
+    """``sweep.axes`` flattened (``[sweep.axes.hdv] T = …`` → ``hdv.T``), each axis's values checked."""
+    from stabtools.core.limits import check_sweep
+    from stabtools.studies.sweep_scenarios import FIELDS
+
+    raw = t.mapping("axes")
+    if not raw:
+        raise _error(t.sub("axes"), "missing required value: a table of swept fields and their values")
+    flat = {}
+    for name, value in raw.items():
+        if name in ("hdv", "acc") and isinstance(value, dict):
+            flat.update({f"{name}.{p}": v for p, v in value.items()})
+        else:
+            flat[name] = value
+    out: dict[str, tuple] = {}
+    for name, value in flat.items():
+        path = f"{t.sub('axes')}.{name}"
+        if name not in FIELDS and not (name.startswith(("hdv.", "acc.")) and name.count(".") == 1):
+            raise _error(path, f"unknown sweep field; choose from {', '.join(FIELDS)}, hdv.<param>, acc.<param>")
+        if name in _SWEEP_NAME_FIELDS:
+            names = value if isinstance(value, list) else [value]
+            for j, n in enumerate(names):
+                if n not in _SWEEP_NAME_FIELDS[name]:
+                    raise _error(f"{path}[{j}]" if isinstance(value, list) else path,
+                                 f"must be one of {', '.join(_SWEEP_NAME_FIELDS[name])}. Got {_show(n)} instead.")
+            values = tuple(names)
+        else:
+            values, _ = _values(value, path)
+            if FIELDS.get(name, (None, ""))[1].startswith("int"):
+                for j, v in enumerate(values):
+                    if not float(v).is_integer():
+                        raise _error(f"{path}[{j}]", f"must be an integer. Got {_num(v)} instead.")
+                values = tuple(int(v) for v in values)
+        if len(set(values)) != len(values):
+            raise _error(path, "lists a value twice")
+        try:
+            check_sweep(path, len(values), command="spec")
+        except ParameterError as exc:
+            raise _error(path, str(exc).split(": ", 1)[-1]) from None
+        out[name] = values
+    return out
+
+
+def _sweep_base(models: dict, ring: RingSpec, simulation: SimulationSpec) -> dict:
+    """The sweep fields of the spec's ring: every scenario starts from it."""
+    hdv, acc = models[ring.hdv], models[ring.acc]
+    for role, ms in (("hdv", hdv), ("acc", acc)):
+        if ms.builtin is None:
+            raise _error("sweep", f"needs built-in models; ring.{role} = '{ms.name}' is a custom expression")
+        if ms.length != get_model(ms.builtin).length:
+            raise _error("sweep", f"models.{ms.name}.length = {_num(ms.length)} m differs from the built-in's "
+                         f"{_num(get_model(ms.builtin).length)} m, which the sweep's vehicles have")
+    if simulation.initial_speed != "equilibrium":
+        raise _error("sweep", "needs simulation.initial_speed = 'equilibrium' (the sweep's scenarios start at "
+                     "uniform gaps at the ring's equilibrium speed)")
+    pert = simulation.perturbation
+    base = {"vehicles": ring.vehicles, "length": ring.length, "attacked_every": ring.attacked_every,
+            "hdv_model": hdv.builtin.lower(), "acc_model": acc.builtin.lower(), "seed": simulation.seed,
+            "initial": "uniform", "dip": pert.amplitude if pert.kind == "speed_dip" else 0.0,
+            "dip_vehicle": pert.vehicle, "gap_noise": pert.amplitude if pert.kind == "gap_noise" else 0.0}
+    if ring.acc_share is not None:
+        base["penetration"] = ring.acc_share
+    else:
+        base["acc_every"] = ring.acc_every
+    base.update({f"hdv.{p}": float(v) for p, v in hdv.params.items()})
+    base.update({f"acc.{p}": float(v) for p, v in acc.params.items()})
+    return base
+
+
+def _sweep(data, models: dict, ring: RingSpec, simulation: SimulationSpec) -> SweepSpec | None:
+    """``[sweep]`` (None when absent): axes, run settings and heat-map axes, checked against the size limits
+    and the sweep's own field checks before any work starts."""
+    if data is None:
+        return None
+    from stabtools.core.limits import check_count, check_simulation
+    from stabtools.studies.sweep_scenarios import ATTACK_GAINS, check_scenarios, expand, scenario_ring
+
+    t = _Table(data, "sweep", _SWEEP_KEYS)
+    enabled = t.read(SweepSpec, "enabled")
+    axes = _sweep_axes(t)
+    gains = [g for g in ("delta", "delta1", "delta2") if g in axes]
+    derived = ("combined" if "delta" in gains and len(gains) > 1 else "type1" if "delta" in gains
+               else "type2" if gains else "none")
+    attack = t.read(SweepSpec, "attack", derived)
+    unused = [g for g in gains if g not in ATTACK_GAINS.get(attack, ())]
+    if unused and "attack" not in axes:
+        raise _error(t.sub("attack"), f"'{attack}' does not use the swept gain {unused[0]}")
+    duration = t.read(SweepSpec, "duration", simulation.duration, ge=simulation.dt)
+    warmup = t.read(SweepSpec, "warmup", min(simulation.warmup, duration / 2), lt=duration)
+    thresholds = t.read(SweepSpec, "thresholds")
+    if any(b <= a for a, b in itertools.pairwise(thresholds)):
+        raise _error(t.sub("thresholds"), "must be increasing")
+    threshold = t.read(SweepSpec, "threshold", thresholds[-1])
+    if not any(math.isclose(threshold, x) for x in thresholds):
+        raise _error(t.sub("threshold"), f"must be one of sweep.thresholds ({', '.join(map(_num, thresholds))}). "
+                     f"Got {_num(threshold)} instead.")
+    energy = t.read(SweepSpec, "energy")
+    batch_size = t.read(SweepSpec, "batch_size")
+    names = list(axes)
+    x = t.str("x", names[0], choices=tuple(names))
+    y = t.str("y", next((n for n in names if n != x), None), choices=tuple(n for n in names if n != x))
+    if len(names) > 1 and y is None:
+        raise _error(t.sub("y"), "missing required value")
+    base = _sweep_base(models, ring, simulation)
+    base["attack"] = attack
+    n = math.prod(len(v) for v in axes.values())
+    try:
+        check_count(t.sub("axes"), n, "max_sweep", command="spec")
+        scenarios = check_scenarios(expand(axes), base)
+        check_count(t.sub("batch_size"), batch_size, "max_batch", command="spec")
+        check_simulation(vehicles=max(sc["vehicles"] for sc in scenarios), duration=duration, dt=simulation.dt,
+                         batch=min(batch_size, n), record_every=simulation.dt if energy != "none" else None,
+                         command="sweep (one batch)")
+    except ParameterError as exc:
+        raise _error(t.sub("axes"), str(exc)) from None
+    from stabtools.linear.ring import HDV
+
+    is_acc = [lab != HDV for lab in scenario_ring(check_scenarios([{}], base)[0]).labels]
+    if is_acc != [lab != HDV for lab in ring.labels]:
+        raise _error("sweep", "the sweep spreads the ring's ACCs differently from ring.acc_share; give "
+                     "ring.acc_every, or sweep penetration explicitly")
+    return SweepSpec(enabled, axes, attack, duration, warmup, tuple(thresholds), threshold, energy, batch_size, x,
+                     y, base)

@@ -46,7 +46,8 @@ from stabtools.report.spec_fields import DERIVED, Key, key
 
 __all__ = [
     *spec_analyses.__all__, "ModelSpec", "RingSpec", "ScheduleSpec", "AttackSpec", "PerturbationSpec",
-    "SimulationSpec", "ATTACK_PARAMS", "SCHEMA_VERSION", "TOP_KEYS", "MODEL_EXTRA_KEYS", "ATTACK_VALUE_KEYS",
+    "SimulationSpec", "SweepSpec", "SWEEP_ATTACKS", "SWEEP_ENERGY",
+    "ATTACK_PARAMS", "SCHEMA_VERSION", "TOP_KEYS", "MODEL_EXTRA_KEYS", "ATTACK_VALUE_KEYS",
 ]
 
 #: Attack parameters of each attack class (eq. 2.7, 2.11; Remark 4.1).
@@ -73,6 +74,7 @@ TOP_KEYS: tuple[Key, ...] = (
     Key("report", "table", doc="title, formats, size", default_text="see below"),
     Key("sizes", "table", "table of tables", doc="`[sizes.<name>]`: partial specs merged over the base for "
         "that size", default_text="none"),
+    Key("sweep", "table", doc="a parameter sweep of the spec's ring, see below", default_text="none"),
 )
 
 
@@ -388,3 +390,73 @@ class SimulationSpec:
     perturbation: PerturbationSpec = key(kind="table", default_factory=PerturbationSpec,
                                          default_text="a 1 m/s speed dip of vehicle 0",
                                          doc="the seeded disturbance of the initial condition:")
+
+
+#: ``sweep.attack`` values (:data:`stabtools.studies.sweep_scenarios.ATTACK_GAINS` plus ``none``).
+SWEEP_ATTACKS = ("none", "type1", "type2", "combined")
+#: ``sweep.energy`` values.
+SWEEP_ENERGY = ("none", "vt-cpfm", "vt-cpem")
+_SWEEP = "stabtools.studies.sweep.run_sweep"
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """``[sweep]``: a grid of ring scenarios around the spec's ring, run by :func:`stabtools.studies.sweep.run_sweep`
+    (the report section "Parameter sweep").
+
+    Every scenario starts from the spec's ring (vehicles, length, ACC and attacked pattern, built-in models and
+    their parameters) with the ``[simulation]`` perturbation and seed, and changes the fields of ``axes``.
+
+    Parameters
+    ----------
+    enabled : bool
+        Run the sweep section.
+    axes : dict
+        Field → values (a sweep field of :data:`stabtools.studies.sweep_scenarios.FIELDS`, or ``hdv.<param>`` /
+        ``acc.<param>``); the scenarios are their cartesian product, last axis fastest.
+    attack : str
+        The attack of the attacked ACCs (default: from the axes' gains).
+    duration, warmup : float
+        Horizon and excluded start [s].
+    thresholds : tuple of float
+        TTC thresholds [s] of the p_r columns.
+    threshold : float
+        The TTC threshold [s] of the p_r heat map.
+    energy : str
+        Energy model of the energy columns, or ``"none"``.
+    batch_size : int
+        Scenarios per simulator call.
+    x, y : str
+        The axes of the heat maps.
+    base : dict
+        The sweep fields of the spec's ring (derived).
+    """
+
+    enabled: bool = key(True, kind="bool", doc="run the sweep section")
+    axes: dict = key(kind="any", type="table field → values", unit="as the field", default_factory=dict,
+                     default_text="**required**",
+                     doc="the swept fields (`delta`, `delta1`, `delta2`, `penetration`, `acc_every`, "
+                     "`attacked_share`, `length`, `seed`, `dip`, `gap_noise`, … or `hdv.<param>` / `acc.<param>`) "
+                     "and their values (number, array or range table; names for `attack`, `initial`); the "
+                     "scenarios are the cartesian product, last axis fastest")
+    attack: str = key("none", kind="str", choices=SWEEP_ATTACKS, default_text="from the axes' gains",
+                      doc="attack of the attacked ACCs: `type1` when `delta` is swept, `type2` for `delta1`/"
+                      "`delta2`, `combined` for both")
+    duration: float | None = key(None, kind="float", unit="s", gt=0.0, default_text="`simulation.duration`",
+                                 doc="horizon of every scenario")
+    warmup: float | None = key(None, kind="float", unit="s", ge=0.0, type="float in [0, duration)",
+                               default_text="`simulation.warmup` (at most duration / 2)",
+                               doc="excluded from the TTC samples, mean speed and energy")
+    thresholds: tuple = key((1.5, 2.0, 2.5, 3.0, 3.5, 4.0), kind="values", unit="s", gt=0.0,
+                            api=((_SWEEP, "ttc_thresholds"),), doc="increasing TTC thresholds of the p_r columns")
+    threshold: float | None = key(None, kind="float", unit="s", gt=0.0, default_text="the largest threshold",
+                                  doc="the TTC threshold of the p_r heat map (one of `thresholds`)")
+    energy: str = key("none", kind="str", choices=SWEEP_ENERGY,
+                      doc="energy model of the energy columns (`none`: skipped, cheaper)")
+    batch_size: int = key(64, kind="int", ge=1, api=((_SWEEP, "batch_size"),),
+                          doc="scenarios per simulator call")
+    x: str | None = key(None, kind="str", default_text="the first axis", doc="axis of the heat maps' columns")
+    y: str | None = key(None, kind="str", default_text="the second axis",
+                        doc="axis of the heat maps' rows (none with one axis); other axes: their largest value "
+                        "per cell")
+    base: dict = key(kind=DERIVED, default_factory=dict, doc="the sweep fields of the spec's ring")
