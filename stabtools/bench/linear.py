@@ -7,17 +7,19 @@ import time
 import numpy as np
 
 from stabtools.bench.timing import best_of
+from stabtools.core.deprecation import renamed_keywords
 
 __all__ = ["benchmark"]
 
 
-def benchmark(n_points: int = 1_000_000, seed: int = 0, *, quick: bool = False) -> dict:
-    """λ2 and ‖G‖∞ for ``n_points`` (parameter, speed) pairs of the IDM, and the one-off derivation cost.
+@renamed_keywords(n_points="n_samples")
+def benchmark(n_samples: int = 1_000_000, seed: int = 0, *, quick: bool = False) -> dict:
+    """λ2 and ‖G‖∞ for ``n_samples`` (parameter, speed) pairs of the IDM, and the one-off derivation cost.
 
     Parameters
     ----------
-    n_points : int, default 1000000
-        Random (parameter, speed) pairs.
+    n_samples : int, default 1000000
+        Random (parameter, speed) pairs (a sample count, not a grid; ``n_points=`` before 0.2, deprecated).
     seed : int, default 0
         Random seed.
     quick : bool, default False
@@ -45,10 +47,10 @@ def benchmark(n_points: int = 1_000_000, seed: int = 0, *, quick: bool = False) 
     cached = time.perf_counter() - t0
 
     if quick:
-        n_points = min(n_points, 100_000)
+        n_samples = min(n_samples, 100_000)
     rng = np.random.default_rng(seed)
-    speed = rng.uniform(1.0, 29.0, n_points)
-    headway = rng.uniform(0.8, 2.5, n_points)
+    speed = rng.uniform(1.0, 29.0, n_samples)
+    headway = rng.uniform(0.8, 2.5, n_samples)
     params = {"T": headway}
     equilibrium_gap(model, speed[:10], {"T": headway[:10]})  # warm the closed-form branch selection
 
@@ -63,7 +65,7 @@ def benchmark(n_points: int = 1_000_000, seed: int = 0, *, quick: bool = False) 
     t_l2 = best_of(lambda: lambda2(b[:, 0], b[:, 1], b[:, 2]))
     t_hinf = best_of(lambda: peak_gain(b[:, 0], b[:, 1], b[:, 2]))
     return {
-        "linear.points": n_points,
+        "linear.points": n_samples,
         "linear.derive_once_s": derive,
         "linear.derive_cached_s": cached,
         "linear.equilibrium_and_beta_s": t_beta,

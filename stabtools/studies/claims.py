@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stabtools.core.deprecation import renamed_keywords
 from stabtools.core.errors import ParameterError
 from stabtools.core.jsonio import finite_or_none, floats
 from stabtools.linear.ring import Ring, analyze_ring
@@ -87,18 +88,20 @@ class LongHorizonEvidence:
         """True where the setting collided within the horizon (bool array)."""
         return np.isfinite(self.collision_time)
 
-    def select(self, kind: str) -> np.ndarray:
-        """Indices of the settings of attack class ``kind``.
+    @renamed_keywords(kind="attack")
+    def select(self, attack: str) -> np.ndarray:
+        """Indices of the settings of attack class ``attack``.
 
         Parameters
         ----------
-        kind : {"type1", "type2"}
+        attack : {"type1", "type2"}
+            Attack class (``kind=`` before 0.2, deprecated).
 
         Returns
         -------
         ndarray of int
         """
-        return np.array([i for i, k in enumerate(self.kinds) if k == kind], dtype=int)
+        return np.array([i for i, k in enumerate(self.kinds) if k == attack], dtype=int)
 
     def severity(self) -> np.ndarray:
         """:func:`severity_rank` of every setting (higher: stronger oscillation).
