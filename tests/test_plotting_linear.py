@@ -1,18 +1,46 @@
-"""Smoke tests: linear-analysis plots return figures and draw what they are given."""
+"""Linear-analysis plots (stabtools.plotting.linear and the system plots they share).
+
+References: the closed-form gain ``|G(iω)|`` of eq. 3.1 (:func:`stabtools.linear.transfer.gain`, checked
+against the textbook formula in test_transfer.py) and its product over a platoon
+(:func:`~stabtools.linear.transfer.platoon_gain`) for the curves drawn from python-control's responses; numpy's
+eigenvalues for the ring plot; pixel boxes after an Agg draw for "the legend covers no data".
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from stabtools.linear.ring import analyze_ring, mixed_ring
+from stabtools.linear.transfer import gain, peak_gain, platoon_gain
 from stabtools.plotting.linear import bode_magnitude_plot, ring_eigenvalue_plot
 
+ACC, HDV = (0.05, 0.1, -0.125), (0.1, 0.48, -0.18)  # Table 1's OVRV ACC (eq. 4.1) and an IDM-like driver
 
-def test_bode_plot_returns_figure_with_lines():
-    fig = bode_magnitude_plot({"ACC": (0.05, 0.1, -0.125), "HDV": (0.1, 0.48, -0.18)},
-                              platoon=np.array([(0.05, 0.1, -0.125), (0.1, 0.48, -0.18)]))
+
+def _legend_off_the_axes(fig) -> bool:
+    FigureCanvasAgg(fig).draw()
+    boxes = [a.get_window_extent() for a in fig.axes]
+    legends = list(fig.legends) + [a.get_legend() for a in fig.axes if a.get_legend() is not None]
+    assert legends
+    return all(not (lg.get_window_extent().x0 < b.x1 and b.x0 < lg.get_window_extent().x1
+                    and lg.get_window_extent().y0 < b.y1 and b.y0 < lg.get_window_extent().y1)
+               for lg in legends for b in boxes)
+
+
+def test_bode_magnitude_plot_draws_python_control_responses_equal_to_the_closed_form_gain():
+    w = np.geomspace(1e-3, 3.0, 300)
+    platoon = np.array([ACC, HDV])
+    fig = bode_magnitude_plot({"ACC": ACC, "HDV": HDV}, platoon=platoon, frequency=w)
     ax = fig.axes[0]
-    assert len(ax.get_lines()) >= 4 and "‖G‖∞" in ax.get_legend().get_texts()[0].get_text()
+    curves = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == w.size]
+    np.testing.assert_allclose(curves[0].get_ydata(), gain(*ACC, w), rtol=1e-10)
+    np.testing.assert_allclose(curves[1].get_ydata(), gain(*HDV, w), rtol=1e-10)
+    np.testing.assert_allclose(curves[2].get_ydata(), platoon_gain(platoon, w) ** 0.5, rtol=1e-10)
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert texts[0] == f"ACC (‖G‖∞ = {float(peak_gain(*ACC).hinf_norm):.4g})"
+    assert texts[-1] == "platoon of 2, per vehicle"
+    assert _legend_off_the_axes(fig)
 
 
 def test_ring_eigenvalue_plot():
@@ -20,3 +48,4 @@ def test_ring_eigenvalue_plot():
     fig = ring_eigenvalue_plot({"paper ring": res.eigenvalues})
     x = fig.axes[0].get_lines()[0].get_xdata()
     assert np.isclose(x.max(), res.max_real_eig)
+    assert _legend_off_the_axes(fig)

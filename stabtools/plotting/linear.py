@@ -1,4 +1,4 @@
-"""Plots of the linear analysis: Bode magnitude of G(s), ring eigenvalues."""
+"""Plots of the linear analysis: Bode magnitude of G(s) (python-control responses), ring attack scans."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from stabtools.linear.transfer import gain, peak_gain, platoon_gain
-from stabtools.plotting.systems import _axes
+from stabtools.linear.transfer import peak_gain
+from stabtools.plotting.systems import _axes, _legend_below
 from stabtools.plotting.systems import frequency_response_plot as frequency_response_plot  # noqa: F401 - old path
 from stabtools.plotting.systems import ring_eigenvalue_plot as ring_eigenvalue_plot  # noqa: F401 - old path
 
@@ -18,9 +18,15 @@ def bode_magnitude_plot(betas: Mapping[str, Sequence[float]], *, platoon: np.nda
                         frequency: np.ndarray | None = None, ax=None):
     """``|G(iω)|`` of each labelled ``(β1, β2, β3)`` (and optionally a platoon's per-vehicle mean gain).
 
+    The curves are python-control frequency responses of
+    :func:`~stabtools.linear.systems.string_transfer_function` (eq. 3.1's G(s)) and, for the platoon, of
+    :func:`~stabtools.linear.systems.platoon_transfer_function`; each exact peak
+    (:func:`~stabtools.linear.transfer.peak_gain`) is marked.  The legend is outside the axes.
+
     Parameters
     ----------
     betas : mapping of label to (β1, β2, β3)
+        Linearisation coefficients ``(β1 [1/s²], β2 [1/s], β3 [1/s])``.
     platoon : ndarray, shape (m, 3), optional
         Plotted as the per-vehicle geometric-mean gain ``(∏|G_i|)^(1/m)``.
     frequency : ndarray, optional
@@ -31,6 +37,7 @@ def bode_magnitude_plot(betas: Mapping[str, Sequence[float]], *, platoon: np.nda
     Returns
     -------
     matplotlib.figure.Figure
+        The figure holding the axes: one curve per label (legend: its ‖G‖∞), the platoon dashed.
 
     Examples
     --------
@@ -39,21 +46,20 @@ def bode_magnitude_plot(betas: Mapping[str, Sequence[float]], *, platoon: np.nda
     >>> len(fig.axes[0].lines) >= 1
     True
     """
+    import control as ct
+
+    from stabtools.linear.systems import platoon_transfer_function, string_transfer_function
+
+    w = np.geomspace(1e-3, 3.0, 600) if frequency is None else np.asarray(frequency, dtype=float)
+    systems = {label: string_transfer_function(*b) for label, b in betas.items()}
+    peaks = {label: peak_gain(*b) for label, b in betas.items()}
     fig, ax = _axes(ax)
-    w = np.geomspace(1e-3, 3.0, 600) if frequency is None else np.asarray(frequency)
-    for label, b in betas.items():
-        pk = peak_gain(*b)
-        line, = ax.semilogx(w, gain(*b, w), label=f"{label} (‖G‖∞ = {float(pk.hinf_norm):.4g})")
-        if pk.stable_poles and float(pk.frequency) > 0:
-            ax.plot([pk.frequency], [pk.linf_norm], "o", color=line.get_color())
+    frequency_response_plot(systems, frequency=w, peaks=peaks, ax=ax, legend=False)
     if platoon is not None:
         m = len(platoon)
-        ax.semilogx(w, platoon_gain(platoon, w) ** (1.0 / m), "k--", label=f"platoon of {m}, per vehicle")
-    ax.axhline(1.0, color="0.5", lw=0.8)
-    ax.set_xlabel("angular frequency ω [rad/s]")
-    ax.set_ylabel("|G(iω)|")
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
+        mag = np.asarray(ct.frequency_response(platoon_transfer_function(platoon), w).magnitude, dtype=float)
+        ax.semilogx(w, mag.reshape(-1) ** (1.0 / m), "k--", label=f"platoon of {m}, per vehicle")
+    _legend_below(fig, ax, 1)
     return fig
 
 
@@ -84,6 +90,6 @@ def ring_attack_scan_plot(scan, *, ax=None):
                     label="attacked ACC's own λ2 > 0")
     ax.set_xlabel(f"{scan.gain}")
     ax.set_ylabel("max Re λ [1/s]")
-    ax.legend(fontsize=8)
+    _legend_below(fig, ax, 2)
     ax.grid(True, alpha=0.3)
     return fig

@@ -15,17 +15,18 @@ import numpy as np
 __all__ = ["frequency_response_plot", "bode_plot", "nyquist_plot", "ring_eigenvalue_plot"]
 
 
-def _axes(ax):
-    import matplotlib.pyplot as plt
+def _axes(ax, figsize=(6.4, 4.0)):
+    """A new constrained-layout figure and axes (no pyplot, no global state), or the caller's axes."""
+    from matplotlib.figure import Figure
 
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6, 3.6))
-        return fig, ax
+        fig = Figure(figsize=figsize, layout="constrained")
+        return fig, fig.add_subplot(1, 1, 1)
     return ax.figure, ax
 
 
 def frequency_response_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks: Mapping | None = None,
-                            ax=None):
+                            ax=None, legend: bool = True):
     """Bode magnitude ``|G(iω)|`` of python-control SISO systems, from ``control.frequency_response``.
 
     Parameters
@@ -38,10 +39,13 @@ def frequency_response_plot(systems: Mapping, *, frequency: np.ndarray | None = 
         Exact peaks (:func:`~stabtools.linear.transfer.peak_gain`) to mark on the matching curves.
     ax : matplotlib.axes.Axes, optional
         Axes to draw on (default: a new figure).
+    legend : bool, default True
+        Add the legend outside the axes (below a new figure's axes, right of a caller's).
 
     Returns
     -------
     matplotlib.figure.Figure
+        The figure holding the axes: one magnitude curve per system, the peaks and ``|G| = 1``.
 
     Examples
     --------
@@ -61,14 +65,16 @@ def frequency_response_plot(systems: Mapping, *, frequency: np.ndarray | None = 
         pk = peaks.get(label)
         text = label if pk is None else f"{label} (‖G‖∞ = {float(pk.hinf_norm):.4g})"
         line, = ax.semilogx(w, mag, label=text)
-        if pk is not None and bool(pk.stable_poles) and float(pk.frequency) > 0:
-            ax.plot([pk.frequency], [pk.linf_norm], "o", color=line.get_color(), clip_on=False, zorder=5)
+        if _marks_peak(pk):
+            ax.plot([pk.frequency], [pk.linf_norm], "o", color=line.get_color(), mec="k", ms=5, zorder=5)
     ax.axhline(1.0, color="0.5", lw=0.8)
     ax.set_xlim(w[0], w[-1])
+    ax.margins(y=0.08)
     ax.set_xlabel("angular frequency ω [rad/s]")
     ax.set_ylabel("|G(iω)|")
-    ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
+    if legend:
+        _legend_below(fig, ax, 1)
     return fig
 
 
@@ -236,6 +242,6 @@ def ring_eigenvalue_plot(eigenvalues: Mapping[str, np.ndarray], *, ax=None):
     ax.axvline(0.0, color="0.5", lw=0.8)
     ax.set_xlabel("Re λ [1/s]")
     ax.set_ylabel("Im λ [rad/s]")
-    ax.legend(fontsize=8)
+    _legend_below(fig, ax, 2)
     ax.grid(True, alpha=0.3)
     return fig
