@@ -254,11 +254,11 @@ duration = 60.0
 warmup = 20.0
 [[attacks]]
 name = "t1"
-class = "type1"
+attack = "type1"
 delta = [0.0, 0.1]
 [[attacks]]
 name = "t2"
-class = "type2"
+attack = "type2"
 delta1 = [0.0, 0.3]
 delta2 = [0.0]
 [analyses]
@@ -310,3 +310,14 @@ def test_jobs_errors_are_one_line(capsys):
         assert main(["report", "--size", "reduced", "--quiet", *argv]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_same_report(tmp_path):
+    pytest.importorskip("distributed", reason="the optional extra stabtools[dask] is not installed")
+    from stabtools.report.spec import load_spec
+
+    spec = load_spec(TINY)
+    a = write_report(build_report(spec, jobs=1), tmp_path / "a", formats=("md",))
+    b = write_report(build_report(spec, dask_local=2), tmp_path / "b", formats=("md",))
+    assert (a / "summary.json").read_bytes() == (b / "summary.json").read_bytes()
