@@ -217,8 +217,11 @@ def test_simulation_to_dict_summarises_arrays_unless_asked():
 
 def test_simulation_plot_views():
     res = RESULTS["SimulationResult (trajectories)"]
-    ax = res.plot()  # trajectories recorded: the space-time diagram, one line per vehicle
+    ax = res.plot()  # trajectories recorded: the speed-coloured space-time image
     assert ax.get_ylabel() == "position on the ring [m]" and ax.get_ylim() == (0.0, 400.0)
+    assert len(ax.images) == 1
+    ax = res.plot(view="trajectories")  # one line per vehicle (the 10 of the ring), no image
+    assert len(ax.images) == 0 and sum(len(line.get_xdata()) > 1 for line in ax.lines) == 10
     ax = res.plot(view="speed-std")
     np.testing.assert_array_equal(ax.lines[0].get_ydata(), res.stats.speed_std[0])
     only = RESULTS["SimulationResult (statistics only)"]

@@ -503,10 +503,11 @@ class SimulationResult:
             Axes to draw on (default: a new figure).
         scenario : int, default 0
             Ring of the batch to draw.
-        view : {"auto", "space-time", "speed-std"}, default "auto"
-            ``"space-time"``: position on the ring against time, one line per vehicle (needs trajectories,
+        view : {"auto", "space-time", "trajectories", "speed-std"}, default "auto"
+            ``"space-time"``: the speed-coloured image over (time, position on the ring), attacked ACCs' paths
+            dashed; ``"trajectories"``: the same axes with one line per vehicle (both need trajectories,
             ``simulate(..., record_every=...)``); ``"speed-std"``: standard deviation of the speeds across
-            vehicles [m/s] against time (needs ``stats_every``); ``"auto"``: the space-time diagram when
+            vehicles [m/s] against time (needs ``stats_every``); ``"auto"``: the space-time image when
             trajectories were recorded, else the speed standard deviation.
 
         Returns
@@ -528,19 +529,21 @@ class SimulationResult:
         """
         from stabtools.plotting.simulation import space_time_plot, speed_std_plot
 
-        if view not in ("auto", "space-time", "speed-std"):
-            raise ParameterError(f"The 'view' parameter must be one of 'auto', 'space-time', 'speed-std'. "
+        views = ("auto", "space-time", "trajectories", "speed-std")
+        if view not in views:
+            raise ParameterError(f"The 'view' parameter must be one of {', '.join(map(repr, views))}. "
                                  f"Got {view!r} instead.")
         if not 0 <= int(scenario) < self.batch:
             raise ParameterError(f"The 'scenario' parameter must be in [0, {self.batch - 1}]. Got {scenario!r} "
                                  "instead.")
         if view == "auto":
             view = "space-time" if self.times is not None else "speed-std"
-        if view == "space-time":
+        if view in ("space-time", "trajectories"):
             if self.times is None:
-                raise ParameterError("The 'view' parameter 'space-time' needs trajectories; simulate with "
+                raise ParameterError(f"The 'view' parameter {view!r} needs trajectories; simulate with "
                                      "record_every=...")
-            fig = space_time_plot(self, scenario=int(scenario), ax=ax)
+            fig = space_time_plot(self, scenario=int(scenario), ax=ax,
+                                  style="speed" if view == "space-time" else "lines")
         else:
             if self.stats.times.size == 0:
                 raise ParameterError("The 'view' parameter 'speed-std' needs decimated statistics; simulate with "
