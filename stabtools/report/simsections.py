@@ -22,7 +22,7 @@ from stabtools.studies.fundamental import type1_fundamental_diagrams, type2_fund
 from stabtools.studies.trajectories import type1_trajectories, type2_trajectories
 from stabtools.studies.ttc import PAPER_TABLE2, ttc_table
 from stabtools.studies.unstated import alternative_vehicles, sensitivity
-from stabtools.studies.validation import stable_reference_rings, validate_growth
+from stabtools.studies.validation import near_neutral_rings, stable_reference_rings, validate_growth
 
 __all__ = ["SECTIONS", "initial_condition", "ring_factory"]
 
@@ -457,31 +457,31 @@ def _section_prediction(ctx) -> Section:
     if spec.report.paper_comparison:
         for label, ring in stable_reference_rings():
             rings.append(ring)
-            labels.append(f"reference: {label}")
+            labels.append(f"reference (stable): {label}")
+        for label, ring, _ in near_neutral_rings():
+            rings.append(ring)
+            labels.append(f"reference ({label})")
     sim = spec.simulation
     val = validate_growth(rings, amplitude=cfg.amplitude, duration=cfg.duration, dt=sim.dt, scheme=sim.scheme,
                           tolerance=cfg.tolerance, abs_tolerance=cfg.abs_tolerance, seed=sim.seed, labels=labels)
-    js = val.to_json()
-    ctx.summary["prediction_vs_simulation"] = js
-    rows = tuple((labels[i], val.predicted[i], val.predicted_discrete[i], val.fitted[i],
-                  f"{val.window_start[i]:.0f}–{val.window_end[i]:.0f}", bool(val.agree[i]),
-                  "stable" if val.predicted_stable_discrete[i] else "unstable",
-                  "stable" if val.fitted_stable[i] else "unstable", bool(val.classification_agrees[i]))
-                 for i in range(len(labels)))
-    n_ok = int(np.sum(val.agree))
-    n_cls = int(np.sum(val.classification_agrees))
+    ctx.summary["prediction_vs_simulation"] = val.to_dict()
+    header, rows = val.table()
     text = Text(
-        f"Each ring starts at its mixed equilibrium with a {cfg.amplitude:g} m/s speed dip; the growth rate of the "
-        f"perturbation (RMS speed spread) is fitted over its linear phase and compared with the largest real part "
-        f"of the ring's eigenvalues. The tolerance max({cfg.tolerance:g}·|prediction|, {cfg.abs_tolerance:g} 1/s) "
-        f"is applied to the discrete-time prediction max ln|1 + dt λ|/dt of the {sim.scheme} scheme at dt = "
-        f"{sim.dt:g} s (the continuous max Re λ is shown too). Horizon {cfg.duration:g} s. "
-        + V.fit_agreement_text(n_ok, len(labels), n_cls))
-    table = Table("prediction-vs-simulation", ("ring", "max Re λ [1/s]", "discrete prediction [1/s]",
-                                               "fitted [1/s]", "window [s]", "rate agrees", "predicted",
-                                               "simulated", "classification agrees"), rows,
-                  "Linear prediction vs simulation.", formats=".4g")
-    return Section("Prediction vs simulation", (text, table), anchor="prediction")
+        f"Each ring starts at its mixed equilibrium with a {cfg.amplitude:g} m/s speed dip of vehicle 0 and is "
+        f"simulated for {cfg.duration:g} s ({sim.scheme} scheme, dt = {sim.dt:g} s). Three rates are predicted: the "
+        "continuous max Re λ of the ring Jacobian and the per-second rate max ln|μ|/dt of the linearised Euler map "
+        "I + dt·J and of the ballistic map; the simulated rate is the least-squares slope of log RMS speed spread "
+        "over the fit window shown. The fit's own bias is measured by fitting the linearised map's trajectory "
+        "x_{k+1} = M x_k from the same start at the same sample times over the same window with the same code. "
+        f"Tolerance rule: {val.tolerance_rule()}. " + " ".join(val.verdicts()))
+    table = Table("prediction-vs-simulation", header, rows,
+                  "Three predicted rates vs the simulated rate, the fit's measured bias and the window used.",
+                  formats=".4g")
+    ax = val.plot()
+    figure = _fig(ax.figure, "prediction-vs-simulation",
+                  f"Each ring's rates minus the {sim.scheme} map's rate: simulated (black, bar ± its tolerance), "
+                  "continuous max Re λ (red circle), the other scheme's map (blue triangle).")
+    return Section("Prediction vs simulation", (text, table, figure), anchor="prediction")
 
 
 def _energy_figure(labels, changes: dict, title: str) -> mfigure.Figure:

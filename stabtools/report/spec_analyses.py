@@ -272,27 +272,28 @@ class PredictionSpec:
         Run this analysis.
     attacks : tuple of str
         Names of the ``[[attacks]]`` it covers (empty: all that apply).
-    amplitude : float, default 0.1
+    amplitude : float, default 0.001
         Initial perturbation [m/s].
     duration : float, default 600.0
         Horizon [s].
-    tolerance : float, default 0.1
-        Relative tolerance of the fitted growth rate.
-    abs_tolerance : float, default 0.001
-        Absolute tolerance [1/s].
+    tolerance : float, default 0.01
+        Relative part of the allowance added to the measured fit bias (the row's tolerance is
+        ``|fit bias| + max(tolerance·|map rate|, abs_tolerance)``).
+    abs_tolerance : float, default 1e-5
+        Absolute part of that allowance [1/s].
     """
 
     enabled: bool = _enabled()
     attacks: tuple[str, ...] = key((), kind="names", type=_ATTACKS_DOC, default_text="attacks with values",
                                    doc="fitted growth rate vs the largest ring eigenvalue")
-    amplitude: float = key(0.1, kind="float", unit="m/s", gt=0.0, api=((_VAL, "amplitude"),),
+    amplitude: float = key(1e-3, kind="float", unit="m/s", gt=0.0, api=((_VAL, "amplitude"),),
                            doc="perturbation of the equilibrium")
     duration: float = key(600.0, kind="float", unit="s", gt=0.0, api=((_VAL, "duration"),),
                           doc="horizon of the fit")
-    tolerance: float = key(0.1, kind="float", unit="–", gt=0.0, api=((_VAL, "tolerance"),),
-                           doc="relative agreement required")
-    abs_tolerance: float = key(1e-3, kind="float", unit="1/s", ge=0.0, api=((_VAL, "abs_tolerance"),),
-                               doc="absolute agreement accepted")
+    tolerance: float = key(0.01, kind="float", unit="–", gt=0.0, api=((_VAL, "tolerance"),),
+                           doc="relative allowance added to the measured fit bias")
+    abs_tolerance: float = key(1e-5, kind="float", unit="1/s", ge=0.0, api=((_VAL, "abs_tolerance"),),
+                               doc="absolute allowance added to the measured fit bias")
 
 
 @dataclass(frozen=True)

@@ -172,8 +172,10 @@ def discrete_rates(beta: np.ndarray, dt: float, scheme: str = "euler") -> np.nda
 def map_amplitude(step: np.ndarray, x0: np.ndarray, steps: Sequence[int]) -> np.ndarray:
     """Iterate ``x_{k+1} = M x_k`` and return the RMS speed deviation ``sqrt(mean_i (δv_i − mean δv)²)``.
 
-    The same amplitude the simulation's :attr:`SimulationStats.speed_std` measures, on the linearised map's
-    trajectory: the reference that measures the growth-rate fit's own bias.
+    Between two samples ``g`` steps apart the ``g`` one-step maps are applied as their product ``M^g`` (the
+    same map; only the rounding order differs).  The same amplitude the simulation's
+    :attr:`SimulationStats.speed_std` measures, on the linearised map's trajectory: the reference that
+    measures the growth-rate fit's own bias.
 
     Parameters
     ----------
@@ -207,11 +209,15 @@ def map_amplitude(step: np.ndarray, x0: np.ndarray, steps: Sequence[int]) -> np.
         raise ParameterError("The 'steps' parameter must be non-negative and non-decreasing.")
     m = step.shape[1] // 2
     out = np.empty((step.shape[0], k.size))
+    powers: dict[int, np.ndarray] = {}
     n = 0
     for j, target in enumerate(k):
-        while n < target:
-            x = np.einsum("bij,bj->bi", step, x)
-            n += 1
+        gap = int(target - n)
+        if gap:  # the product of ``gap`` one-step maps, formed once per distinct gap
+            if gap not in powers:
+                powers[gap] = np.linalg.matrix_power(step, gap)
+            x = np.matmul(powers[gap], x[:, :, None])[:, :, 0]
+            n = int(target)
         dv = x[:, m:] - x[:, m:].mean(axis=1, keepdims=True)
         out[:, j] = np.sqrt(np.mean(dv * dv, axis=1))
     return out[0] if single else out
@@ -632,7 +638,7 @@ def _initial_deviation(rings, analyses, ic, seed) -> np.ndarray:
 def validate_growth(
     ring_or_rings: Ring | Sequence[Ring],
     *,
-    amplitude: float = 0.01,
+    amplitude: float = 1e-3,
     perturbation: str = "dip",
     duration: float = 600.0,
     dt: float = 0.1,
@@ -661,7 +667,7 @@ def validate_growth(
     ----------
     ring_or_rings : Ring or sequence of Ring
         One batch (equal vehicle counts); each ring must have a uniform-flow equilibrium.
-    amplitude : float, default 0.01
+    amplitude : float, default 1e-3
         Perturbation size: the speed dip of vehicle 0 [m/s] (``perturbation="dip"``) or the standard deviation
         of the (mean-free, seeded) gap noise [m] (``"gap_noise"``).
     perturbation : {"dip", "gap_noise"}, default "dip"
@@ -811,7 +817,7 @@ NEAR_NEUTRAL_TARGETS = (-5e-4, -1.25e-4, 5e-4)
 def near_neutral_rings(targets: Sequence[float] = NEAR_NEUTRAL_TARGETS, *,
                        layout: Mapping[str, object] | None = None,
                        bracket: tuple[float, float] = (-0.3, -0.1),
-                       xtol: float = 1e-12) -> tuple[tuple[str, Ring, float], ...]:
+                       xtol: float = 1e-9) -> tuple[tuple[str, Ring, float], ...]:
     """Rings near neutral stability: the paper's Type I ring at the gain δ where ``max Re λ`` equals a target.
 
     The ring's ``max Re λ`` crosses zero near δ = −0.19 1/s (report, "Mixed-ring prediction"); each δ here is
@@ -825,8 +831,8 @@ def near_neutral_rings(targets: Sequence[float] = NEAR_NEUTRAL_TARGETS, *,
         Replacements of :data:`~stabtools.studies.paper_ring.PAPER_LAYOUT`.
     bracket : (float, float), default (-0.3, -0.1)
         δ interval [1/s] holding the crossing.
-    xtol : float, default 1e-12
-        Absolute tolerance of δ [1/s].
+    xtol : float, default 1e-9
+        Absolute tolerance of δ [1/s] (``d max Re λ / dδ ≈ 0.07``: the rate is met to ~1e-10 1/s).
 
     Returns
     -------
