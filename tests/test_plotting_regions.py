@@ -66,3 +66,17 @@ def test_lambda2_heatmap_on_a_callers_axes_puts_the_legend_below_them(grid):
     assert _inside(ax, mark)
     legend = ax.get_legend().get_window_extent()
     assert legend.y1 <= ax.get_window_extent().y0
+
+
+def test_type1_plot_legend_sits_below_the_panel():
+    from stabtools.plotting.regions import lambda2_type1_plot
+    from stabtools.regions.sets import region
+
+    acc = ovrv()
+    curve = attacked_lambda2_grid(acc, "type1", SPEED, delta=np.linspace(-4.0, 5.0, 301))
+    reg = region(acc, "type1", SPEED, (-4.0, 5.0), kind="destabilizing")
+    fig = lambda2_type1_plot([curve], [reg])
+    FigureCanvasAgg(fig).draw()
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [r"$\tilde\lambda_2(\delta)$", r"$\tilde\lambda_2=0$"]
+    assert legend.get_window_extent().y1 <= fig.axes[0].get_window_extent().y0

@@ -14,10 +14,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import to_rgba
 
 from stabtools import mixed_ring, simulate
 from stabtools.plotting.simulation import (
     MIN_SPEED_RANGE,
+    fundamental_diagram_plot,
     space_time_grid_plot,
     space_time_plot,
     speed_field,
@@ -119,3 +121,20 @@ def test_grid_has_one_colour_scale_and_keeps_legend_and_colour_bar_off_the_data(
         assert not any(_boxes_overlap(box, o) for o in others)
     with pytest.raises(ValueError, match="labels"):
         space_time_grid_plot(batch, ["only one"])
+
+
+def test_fundamental_diagram_with_twenty_settings_has_distinct_colours_and_the_legend_off_the_data():
+    # The report's Type II figure has 20 settings (5 × 4 gain pairs): matplotlib's 10-colour cycle would
+    # repeat, and an in-axes legend of 20 entries covered the curves.
+    density = np.linspace(10.0, 80.0, 8)
+    flow = np.array([1000.0 + 10 * k + 0 * density for k in range(20)])
+    fd = SimpleNamespace(density=density, flow=flow, collided=np.zeros_like(flow, dtype=bool),
+                         labels=[f"setting {k}" for k in range(20)])
+    fig = fundamental_diagram_plot(fd)
+    ax = fig.axes[0]
+    FigureCanvasAgg(fig).draw()
+    colors = {tuple(np.round(to_rgba(ln.get_color()), 6)) for ln in ax.get_lines()}
+    assert len(colors) == 20
+    legend = ax.get_legend()
+    assert len(legend.get_texts()) == 20
+    assert not _boxes_overlap(legend.get_window_extent(), ax.get_window_extent())

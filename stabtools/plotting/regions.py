@@ -60,7 +60,7 @@ def lambda2_type1_plot(curves, regions=None, *, ax=None, ylim=None, clip: float 
     regions = _as_list(regions)
     if regions and len(regions) != len(curves):
         raise ValueError(f"regions must match curves: {len(regions)} regions for {len(curves)} curves")
-    fig, axes = _axes(ax, len(curves), (5.0 * len(curves), 3.6))
+    fig, axes = _axes(ax, len(curves), (5.0 * len(curves), 3.8), layout="constrained")
     for i, (a, c) in enumerate(zip(axes, curves, strict=True)):
         d = np.asarray(c.deltas["delta"]).ravel()
         lam = np.asarray(c.lambda2, dtype=float).ravel()
@@ -86,8 +86,7 @@ def lambda2_type1_plot(curves, regions=None, *, ax=None, ylim=None, clip: float 
         a.set_xlabel(r"$\delta$ [1/s]")
         a.set_ylabel(r"$\tilde\lambda_2$")
         a.set_title(f"{c.model} at v = {c.speed:g} m/s")
-        a.legend(loc="best", fontsize=8)
-    fig.tight_layout()
+    _legend_outside(fig, axes, ncol=2)
     return fig
 
 
@@ -206,11 +205,16 @@ def _pad_to_points(a, points, margin: float = POINT_MARGIN):
 
 
 def _legend_outside(fig, a, ncol: int):
-    """The axes' labelled artists in a legend outside the data area: below the figure's axes under a
-    constrained layout, else below the caller's axes (under its x label)."""
-    handles, labels = a.get_legend_handles_labels()
+    """The labelled artists of ``a`` (an Axes or a list of them, each label once) in a legend outside the data
+    area: below the figure's axes under a constrained layout, else below the (first) caller's axes."""
+    seen = {}
+    for ax in _as_list(a) if not hasattr(a, "plot") else [a]:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(lab, h)
+    handles, labels = list(seen.values()), list(seen)
     if not handles:
         return
+    a = a if hasattr(a, "plot") else _as_list(a)[0]
     if fig.get_layout_engine() is not None:
         fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=8, frameon=False)
     else:

@@ -322,15 +322,35 @@ def fundamental_diagram_plot(fd, *, ax=None, labels=None) -> Figure:
     """
     fig, ax = _axes(ax)
     labels = fd.labels if labels is None else labels
-    for k in range(fd.flow.shape[0]):
+    n = fd.flow.shape[0]
+    colors = _setting_colors(n)
+    for k in range(n):
         hit = fd.collided[k]
-        line = ax.plot(fd.density, np.where(hit, np.nan, fd.flow[k]), "o-", ms=3, label=labels[k])[0]
+        line = ax.plot(fd.density, np.where(hit, np.nan, fd.flow[k]), "o-", ms=3, color=colors[k],
+                       label=labels[k])[0]
         if np.any(hit):
             ax.plot(fd.density[hit], fd.flow[k][hit], "o", mfc="none", color=line.get_color())
     ax.set_xlabel("density [veh/km]")
     ax.set_ylabel("flow [veh/h]")
-    ax.legend(fontsize="small")
+    _legend_right(ax, n)
     return fig
+
+
+def _setting_colors(n: int) -> list:
+    """``n`` distinguishable colours: matplotlib's cycle up to 10 settings, ``tab20`` up to 20, else viridis."""
+    from matplotlib import colormaps
+
+    if n <= 10:
+        return [f"C{k}" for k in range(n)]
+    if n <= 20:
+        return [colormaps["tab20"](k) for k in range(n)]
+    return [colormaps["viridis"](k / (n - 1)) for k in range(n)]
+
+
+def _legend_right(ax, n: int):
+    """The legend right of the axes (outside the data), in two columns beyond 10 entries."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small", frameon=False,
+              ncol=1 if n <= 10 else 2)
 
 
 def speed_std_plot(result, *, scenarios=None, ax=None, labels=None) -> Figure:
@@ -355,13 +375,14 @@ def speed_std_plot(result, *, scenarios=None, ax=None, labels=None) -> Figure:
     st = result.stats
     if st.times.size == 0:
         raise ValueError("the result has no decimated statistics; simulate with stats_every=...")
-    scenarios = range(result.batch) if scenarios is None else scenarios
+    scenarios = list(range(result.batch) if scenarios is None else scenarios)
+    colors = _setting_colors(len(scenarios))
     for j, b in enumerate(scenarios):
         lab = labels[j] if labels is not None else f"scenario {b}"
-        ax.plot(st.times, st.speed_std[b], label=lab)
+        ax.plot(st.times, st.speed_std[b], label=lab, color=colors[j])
     ax.set_xlabel("time [s]")
     ax.set_ylabel("speed std [m/s]")
-    ax.legend(fontsize="small")
+    _legend_right(ax, len(colors))
     return fig
 
 
