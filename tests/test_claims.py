@@ -98,3 +98,32 @@ def test_long_horizon_evidence_errors():
         C.long_horizon_evidence([("x", "type3", {}, ring)], duration=10.0, warmup=1.0)
     with pytest.raises(ParameterError, match="'warmup' parameter"):
         C.long_horizon_evidence([("x", "type1", {"delta": 0.0}, ring)], duration=10.0, warmup=20.0)
+
+
+# -- report wiring: the worst-case section passes the spec's RDC margin to trace_boundary (issue 9) -------------
+
+
+def _paper_spec(**replace):
+    from stabtools.report.spec import default_spec_path, load_spec
+
+    text = default_spec_path().read_text(encoding="utf-8")
+    for old, new in replace.items():
+        assert old in text
+        text = text.replace(old, new)
+    return load_spec(text, size="reduced")
+
+
+@pytest.mark.parametrize("margin, inadmissible", [("0.001", False), ("0.02", True)])
+def test_worst_case_boundaries_use_the_spec_rdc_margin(margin, inadmissible):
+    # λ̂2 = 0 is 1 + δ1 = τ²k1/2 + τk2(1 + δ2) (eq. 4.5): inside the Fig. 4 box 1 + δ1 runs from 0.156 to 0.656,
+    # so β̂1 = k1(1 + δ1) ranges over [0.0078, 0.033] 1/s² (Table 1 k1 = 0.05).  With ε = 0.02 the RDC
+    # β̂1 > ε fails on part of the traced curve; with ε = 0.001 nowhere.
+    from stabtools.report.context import ReportContext
+    from stabtools.report.sections import _section_worst_case
+
+    spec = _paper_spec(**{"rdc_margin = 0.001": f"rdc_margin = {margin}"})
+    ctx = ReportContext(spec, quiet=True)
+    _section_worst_case(ctx)
+    entry = ctx.summary["worst_case"]["type2-fig4"]["boundary_lambda2"]
+    assert entry["rdc_margin"] == float(margin)
+    assert ("inadmissible" in entry["status"]) is inadmissible

@@ -361,3 +361,72 @@ def test_sec6_delta2_cannot_change_equilibrium():
     for d1 in (-0.3, 0.0, 0.8):
         speeds = {analyze_ring(fac({"delta1": d1, "delta2": d2})).speed for d2 in (-0.7, 0.0, 0.8)}
         assert max(speeds) - min(speeds) < 1e-9  # E10: δ2 multiplies Δv = 0 at equilibrium
+
+
+# -- §5.2.1 / §5.3.1 / Figs 3–4 with long-horizon evidence (issue 9 item 4) --------------------------------------
+
+
+def test_sec5_2_1_growth_rate_increases_with_delta_over_the_sweep():
+    # §5.2.1 "more oscillation as δ increases", judged by the ring's linear growth rate (max Re λ of the mixed
+    # ring's Jacobian; our computation) over the report's Type I sweep [-0.20, 0.12]: it holds.
+    from stabtools.linear.ring import analyze_ring
+    from stabtools.regions.ringscan import paper_ring_factory
+
+    fac = paper_ring_factory("type1")
+    deltas = np.linspace(-0.20, 0.12, 9)
+    g = np.array([analyze_ring(fac({"delta": d})).max_real_eig for d in deltas])
+    assert np.all(np.diff(g) > 0)
+
+
+def _long_runs(duration=3600.0):
+    from stabtools.studies.claims import long_horizon_evidence
+    from stabtools.studies.paper_ring import TYPE1_FIG5_DELTAS, TYPE2_PAIRS, paper_ring
+
+    sets = [(f"{d}", "type1", {"delta": d}, paper_ring("type1", {"delta": d})) for d in TYPE1_FIG5_DELTAS]
+    sets += [(f"{a},{b}", "type2", {"delta1": a, "delta2": b}, paper_ring("type2", {"delta1": a, "delta2": b}))
+             for a, b in TYPE2_PAIRS]
+    return long_horizon_evidence(sets, duration=duration, warmup=300.0)
+
+
+@pytest.mark.slow
+def test_sec5_long_horizon_oscillation_claims():
+    # The paper's Figs 6 and 8 settings over 3600 s from the report's start (uniform 30 m gaps at v*, vehicle 0,
+    # an HDV, 1 m/s slower).  Our simulation; the claims are the paper's (§5.2.1, §5.3.1).
+    ev = _long_runs()
+    i1, i2 = ev.select("type1"), ev.select("type2")
+    t = ev.collision_time
+    # §5.2.1 holds: collisions come earlier as δ grows (δ = -0.10, 0, 0.06, 0.10 in that order)
+    sev1 = ev.severity()[i1]
+    assert np.all(np.diff(sev1) > 0)
+    grid = {(ev.gains[i]["delta1"], ev.gains[i]["delta2"]): t[i] for i in i2}
+    d1s, d2s = (-0.3, 0.0, 0.4, 0.8), (-0.7, -0.3, 0.0, 0.4, 0.8)
+    # every Type II setting collides within 3600 s (all 20 rings are linearly unstable, E8's table)
+    assert all(np.isfinite(v) for v in grid.values())
+    # §5.3.1 δ2 claim holds: a larger δ2 collides later at every δ1
+    assert all(grid[(a, d2s[k])] < grid[(a, d2s[k + 1])] for a in d1s for k in range(4))
+    # §5.3.1 δ1 claim fails (E8): at δ2 = -0.7 the ring collides later at δ1 = 0.8 than at δ1 = 0
+    assert grid[(0.0, -0.7)] < grid[(0.8, -0.7)]
+    # ... in the order of the growth rates there (E8): δ1 = 0 fastest
+    g = {(ev.gains[i]["delta1"], ev.gains[i]["delta2"]): ev.growth_rate[i] for i in i2}
+    assert max(d1s, key=lambda a: g[(a, -0.7)]) == min(d1s, key=lambda a: grid[(a, -0.7)]) == 0.0
+
+
+@pytest.mark.slow
+def test_figs3_4_lambda2_magnitude_does_not_order_destabilisation():
+    # E9: λ̂2 of the attacked ACC (eq. 4.5, rising with δ1 on the §5.3 box) orders neither the ring's growth rates
+    # nor the 3600 s collision times of the Type II settings; τ-b and pair counts from studies.claims.kendall_tau
+    # (checked against scipy in tests/test_claims.py).
+    from stabtools.studies.claims import kendall_tau
+
+    ev = _long_runs()
+    i2 = ev.select("type2")
+    k1, k2, tau = 0.05, 0.10, 2.5
+    lam = np.array([(2 * (1 + g["delta1"]) ** 2 - tau**2 * k1 * (1 + g["delta1"])
+                     - 2 * tau * k2 * (1 + g["delta1"]) * (1 + g["delta2"])) / (2 * k1 * tau**3)
+                    for g in (ev.gains[i] for i in i2)])
+    np.testing.assert_allclose(ev.attacked_lambda2[i2], lam, rtol=1e-9)  # eq. 4.5 at every setting
+    by_growth = kendall_tau(lam, ev.growth_rate[i2])
+    by_collision = kendall_tau(lam, ev.severity()[i2])
+    assert by_growth.discordant > 0 and by_collision.discordant > 0
+    # the ring's growth rate orders the collisions better than λ̂2 does
+    assert kendall_tau(ev.growth_rate[i2], ev.severity()[i2]).tau > by_collision.tau

@@ -347,8 +347,9 @@ def _section_worst_case(ctx: ReportContext) -> Section:
                             f"Smallest bound for which an admissible destabilising `{name}` attack exists."))
         if att.kind == "type2":
             for level in ("lambda2", "degrading"):
-                tr = trace_boundary(acc, "type2", speed, bounds, level=level, n_grid=cfg.n_grid)
-                entry[f"boundary_{level}"] = tr.to_dict()
+                tr = trace_boundary(acc, "type2", speed, bounds, level=level, n_grid=cfg.n_grid,
+                                    rdc_margin=cfg.rdc_margin)
+                entry[f"boundary_{level}"] = {**tr.to_dict(), "rdc_margin": cfg.rdc_margin}
                 if _is_paper_ovrv(acc):
                     from stabtools.linear.closedforms import lambda2_type2_zero_delta1, theta_zero_delta2
 
@@ -444,6 +445,13 @@ def _section_mixed_ring(ctx: ReportContext) -> Section:
                                   why="ours: Brent root of the attacked ACC's λ2 along the sweep; differs from "
                                       f"the formula's value by {_gap(pv_lower, ds):.1e}"),
                 ]))
+            if spec.report.paper_comparison:
+                ok, why = V.sweep_monotone(scan.values, scan.max_real_eig, increasing=True, label="δ",
+                                           ylabel="the ring's max Re λ")
+                summary[name]["growth_monotone_in_delta"] = {"holds": ok, "text": why}
+                blocks.append(ctx.compare(f"mixed ring {name} growth", [ComparisonRow(
+                    "§5.2.1: more oscillation as δ increases (ring growth rate over the sweep)", "yes", _YN[ok],
+                    why="ours: " + why)]))
         else:
             rows = []
             for setting, ring in spec.rings(att):
@@ -458,8 +466,107 @@ def _section_mixed_ring(ctx: ReportContext) -> Section:
                                 f"Ring prediction for each `{name}` setting."))
             if spec.report.paper_comparison and set(att.params) == {"delta1", "delta2"}:
                 blocks.append(ctx.compare(f"mixed ring {name}", _type2_growth_claims(summary[name])))
+    if spec.report.paper_comparison:
+        sub = _long_horizon_claims(ctx, summary)
+        if sub is not None:
+            blocks.append(sub)
     ctx.summary["mixed_ring"] = summary
     return Section("Mixed-ring prediction", tuple(blocks), anchor="mixed-ring")
+
+
+_YN = {True: "yes", False: "no", None: "—"}
+
+
+def _setting_label(setting: dict) -> str:
+    names = {"delta": "δ", "delta1": "δ1", "delta2": "δ2"}
+    return ", ".join(f"{names.get(k, k)} = {v:+.2f}" for k, v in setting.items())
+
+
+def _long_horizon_claims(ctx: ReportContext, summary: dict) -> Section | None:
+    """§5.2.1 / §5.3.1 and λ2's magnitude re-examined on the `simulations` settings: growth rate, long runs."""
+    from stabtools.report.simsections import initial_condition
+    from stabtools.studies.claims import kendall_tau, long_horizon_evidence
+
+    spec = ctx.spec
+    cfg, sim = spec.analyses.mixed_ring, spec.simulation
+    settings = []
+    for name in spec.analyses.simulations.attacks:
+        att = spec.attack(name)
+        if att.stochastic or set(att.params) not in ({"delta"}, {"delta1", "delta2"}):
+            continue
+        settings += [(_setting_label(g), "type1" if "delta" in g else "type2", g, ring) for g, ring in
+                     spec.rings(att)]
+    if not settings:
+        return None
+    H, W = cfg.claims_duration, cfg.claims_warmup
+    ev = long_horizon_evidence(settings, duration=H, warmup=W, dt=sim.dt, scheme=sim.scheme,
+                               initial=initial_condition(spec), seed=sim.seed, v_max=spec.ring.speed_limit)
+    sev = ev.severity()
+    long_txt = [f"collision at {t:.0f} s" if np.isfinite(t) else f"no collision, spread {s:.3g} m/s"
+                for t, s in zip(ev.collision_time, ev.late_speed_std, strict=True)]
+    grow_txt = [f"{g:.4g} 1/s" for g in ev.growth_rate]
+    outcome = f"the {H:g} s outcome"
+    rows, verdicts = [], {}
+
+    def claim(key, text, idx, along, other, increasing, label, other_label=""):
+        x = [ev.gains[i][along] for i in idx]
+        o = None if other is None else [ev.gains[i][other] for i in idx]
+        for measure, y, shown, what in (("growth rate", ev.growth_rate, grow_txt, "the ring's max Re λ"),
+                                        ("long run", sev, long_txt, outcome)):
+            ok, why = V.ordered_claim(x, y[idx], [shown[i] for i in idx], increasing=increasing, label=label,
+                                      measure=what, other=o, other_label=other_label)
+            verdicts[f"{key} ({measure})"] = {"holds": ok, "text": why}
+            rows.append(ComparisonRow(f"{text} ({'ring growth rate' if measure == 'growth rate' else outcome})",
+                                      "yes", _YN[ok], why="ours: " + why))
+
+    i1, i2 = ev.select("type1"), ev.select("type2")
+    if len(i1) > 1:
+        claim("§5.2.1 δ", "§5.2.1: more oscillation as δ increases", i1, "delta", None, True, "δ")
+    if len(i2) > 1:
+        claim("§5.3.1 δ1", "§5.3.1: increasing δ1 alone gives more oscillation", i2, "delta1", "delta2", True,
+              "δ1", "δ2")
+        claim("§5.3.1 δ2", "§5.3.1: increasing δ2 alone gives fewer oscillations", i2, "delta2", "delta1", False,
+              "δ2", "δ1")
+    ranks, texts = {}, []
+    for key, idx, sym in (("type1", i1, "λ̃2"), ("type2", i2, "λ̂2"), ("all", np.arange(len(ev.labels)), "λ2")):
+        if len(idx) < 2 or (key == "all" and not (len(i1) and len(i2))):
+            continue
+        where = {"type1": "Type I settings", "type2": "Type II settings", "all": "Type I and II settings"}[key]
+        entry = {}
+        for measure, y, what in (("growth rate", ev.growth_rate, "the ring's max Re λ"),
+                                 ("long run", sev, outcome)):
+            ag = kendall_tau(ev.attacked_lambda2[idx], y[idx])
+            ok, why = V.rank_order_text(ag, label_a=f"{sym} of the attacked ACC", label_b=what)
+            entry[measure] = {**ag.to_dict(), "text": why}
+            rows.append(ComparisonRow(
+                f"Figs {V.PAPER_FIGURES['lambda2']}–{V.PAPER_FIGURES['lambda2_hat']}: a larger {sym} means a "
+                f"stronger destabilisation ({where}; vs {what})", "yes", _YN[ok], why="ours: " + why))
+        ag = kendall_tau(ev.growth_rate[idx], sev[idx])
+        entry["growth rate vs long run"] = {**ag.to_dict(), "text": V.rank_order_text(
+            ag, label_a="the ring's max Re λ", label_b=outcome)[1]}
+        texts.append(f"{where}: {entry['growth rate vs long run']['text']}.")
+        ranks[key] = entry
+    table = Table("long-horizon-claims", ("setting", "attacked ACC λ2", "ring max Re λ [1/s]",
+                                          "collision time [s]", f"speed spread after {W:g} s [m/s]",
+                                          "severity rank"),
+                  tuple((ev.labels[i], ev.attacked_lambda2[i], ev.growth_rate[i],
+                         ev.collision_time[i] if np.isfinite(ev.collision_time[i]) else None,
+                         ev.late_speed_std[i] if np.isfinite(ev.late_speed_std[i]) else None,
+                         None if np.isnan(sev[i]) else int(sev[i])) for i in range(len(ev.labels))),
+                  f"The `simulations` settings over {H:g} s (severity rank: higher is stronger oscillation).",
+                  formats=".4g")
+    summary["long_horizon"] = {"evidence": ev.to_dict(), "verdicts": verdicts, "rank_agreement": ranks}
+    intro = Text(
+        f"The paper's oscillation claims judged by the ring's linear growth rate and by long runs: every setting "
+        f"of the `simulations` attacks simulated for {H:g} s (`[analyses.mixed_ring] claims_duration`; dt = "
+        f"{sim.dt:g} s, {sim.scheme}, the start of [simulation]; one batched run per attack class, engine "
+        f"{ev.engine}). Speed spread: the RMS speed deviation across vehicles averaged over t ≥ {W:g} s "
+        "(`claims_warmup`) and before the run's collision. Oscillation severity orders the runs: a collision is "
+        "stronger than none, an earlier collision stronger than a later one, and of two runs without a "
+        "collision (the same window) the larger speed spread is stronger. Does the linear growth rate predict "
+        "the long-run order? " + " ".join(texts))
+    return Section("Re-examined claims: growth rate and long runs", (
+        intro, table, ctx.compare("re-examined claims", rows)), anchor="long-horizon-claims")
 
 
 #: Tolerance of the ring-scan roots [1/s] (``ring_attack_scan``'s ``xtol``).
@@ -513,24 +620,20 @@ def _lambda2_sign_intervals(factory, scan, xtol: float) -> list:
 
 
 def _type2_growth_claims(rows: list) -> list:
-    """§5.3.1 judged by the ring's linear growth rate over the settings grid, and λ̂2's ordering vs the ring's."""
+    """§5.3.1 judged by the ring's linear growth rate over the settings grid (λ̂2's ordering: the long-horizon
+    block, :func:`_long_horizon_claims`)."""
     d1 = [r["delta1"] for r in rows]
     d2 = [r["delta2"] for r in rows]
     g = [r["max_real_eig"] for r in rows]
-    lam = [r["attacked_lambda2"] for r in rows]
     ok1, t1 = V.grouped_monotone(d1, d2, g, increasing=True, label="δ1", other_label="δ2",
                                  ylabel="the ring's max Re λ")
     ok2, t2 = V.grouped_monotone(d2, d1, g, increasing=False, label="δ2", other_label="δ1",
                                  ylabel="the ring's max Re λ")
-    share, t3 = V.rank_agreement(lam, g, label_a="λ̂2 of the attacked ACC", label_b="the ring's max Re λ")
-    yn = {True: "yes", False: "no", None: "—"}
     return [
-        ComparisonRow("§5.3.1: increasing δ1 alone gives more oscillation (ring growth rate)", "yes", yn[ok1],
+        ComparisonRow("§5.3.1: increasing δ1 alone gives more oscillation (ring growth rate)", "yes", _YN[ok1],
                       why=t1),
-        ComparisonRow("§5.3.1: increasing δ2 alone gives fewer oscillations (ring growth rate)", "yes", yn[ok2],
+        ComparisonRow("§5.3.1: increasing δ2 alone gives fewer oscillations (ring growth rate)", "yes", _YN[ok2],
                       why=t2),
-        ComparisonRow("§5.3.1 / Fig. 4: a larger λ̂2 means stronger destabilisation", "yes",
-                      "yes" if share == 1 else "no", why=t3),
     ]
 
 

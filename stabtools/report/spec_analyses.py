@@ -177,6 +177,10 @@ class MixedRingSpec:
         Names of the ``[[attacks]]`` it covers (empty: all that apply).
     n_grid : int, default 61
         Sweep points per attack gain (TOML ``points`` before 0.2).
+    claims_duration : float, default 3600.0
+        Horizon [s] of the long runs that re-examine the paper's oscillation claims (§5.2.1, §5.3.1).
+    claims_warmup : float, default 300.0
+        Start [s] of their post-transient speed-spread window.
     """
 
     enabled: bool = _enabled()
@@ -184,6 +188,13 @@ class MixedRingSpec:
                                    default_text="attacks with bounds or values",
                                    doc="ring eigenvalues vs the attack (largest real part)")
     n_grid: int = key(61, kind="int", ge=2, doc="sweep points over the bounds")
+    claims_duration: float = key(
+        3600.0, kind="float", unit="s", gt=0.0, api=(("stabtools.studies.claims.long_horizon_evidence", "duration"),),
+        doc="horizon of the long runs (the `simulations` settings) that re-examine the §5.2.1/§5.3.1 claims")
+    claims_warmup: float = key(
+        300.0, kind="float", unit="s", ge=0.0, type="float in [0, claims_duration)",
+        api=(("stabtools.studies.claims.long_horizon_evidence", "warmup"),),
+        doc="start of their post-transient speed-spread window")
 
 
 @dataclass(frozen=True)

@@ -492,7 +492,8 @@ def _analyses(
         single,
         _analysis(data, "attack_regions", RegionsSpec, attacks),
         _analysis(data, "worst_case", WorstCaseSpec, attacks),
-        _analysis(data, "mixed_ring", MixedRingSpec, attacks),
+        _analysis(data, "mixed_ring", MixedRingSpec, attacks, claims_warmup=lambda t, v: t.read(
+            MixedRingSpec, "claims_warmup", lt=v["claims_duration"])),
         _analysis(data, "simulations", SimulationsSpec, attacks),
         _analysis(data, "ttc_table", TTCTableSpec, attacks),
         fds,
