@@ -41,9 +41,9 @@ def test_subcommand(target, workdir, capsys):
     @given(st.integers(min_value=0, max_value=2**32))
     def case(seed):
         argv = generate_argv(target, random.Random(seed), workdir)
-        t0 = time.perf_counter()
+        t0 = time.process_time()  # CPU time: on a shared machine wall time mostly measures the other processes
         failure = run_case(main, argv)
-        elapsed = time.perf_counter() - t0
+        elapsed = time.process_time() - t0
         assert failure is None, f"stabtools {' '.join(argv)}: {failure}"
         assert elapsed < CASE_SECONDS[target], f"stabtools {' '.join(argv)} took {elapsed:.1f} s"
 
@@ -56,6 +56,32 @@ def test_subcommand(target, workdir, capsys):
     ["regions", "--attack", "type2", "--n-grid", "99999999999"], ["report", "--format", "md,md"],
 ])
 def test_too_large_is_refused_fast(argv):
-    t0 = time.perf_counter()
+    """Refused before work starts: a second of CPU time at most (CPU, not wall time: the machine may be shared)."""
+    t0 = time.process_time()
     assert run_case(main, argv) is None
-    assert time.perf_counter() - t0 < 2.0
+    assert time.process_time() - t0 < 2.0
+
+
+def test_bench_counts_hangs_tracebacks_and_bad_json():
+    """The reliability bench's own checks can fail: a spinning, a raising and a NaN-printing entry point."""
+    from stabtools.bench.reliability import run_target
+
+    def spin(argv):
+        while True:
+            pass
+
+    stats = run_target("analyze", 1, main=spin, hang_seconds=0.3)
+    assert (stats["cases"], stats["hangs"], stats["failures"]) == (1, 1, 1)
+
+    def boom(argv):
+        raise KeyError("ComplexInfinity")
+
+    stats = run_target("ring", 3, main=boom)
+    assert (stats["tracebacks"], stats["failures"], stats["accepted"]) == (3, 3, 0)
+
+    def nan_json(argv):
+        print('{"risk": NaN}')
+        return 0
+
+    assert "non-finite" in run_case(nan_json, ["simulate", "--json"])
+    assert run_case(lambda argv: print("two\nlines", file=__import__("sys").stderr) or 2, ["x"]).startswith("exit 2")

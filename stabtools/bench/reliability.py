@@ -27,12 +27,14 @@ import tempfile
 import time
 from collections.abc import Callable
 
-__all__ = ["TARGETS", "HANG_SECONDS", "SENTINEL", "benchmark", "generate_expression", "generate_argv", "run_case",
-           "check_parser_case"]
+__all__ = ["TARGETS", "HANG_SECONDS", "SENTINEL", "SHIPPED_SPECS", "benchmark", "generate_expression",
+           "generate_argv", "generate_spec", "report_spec_argv", "run_case", "check_parser_case", "check_spec_case",
+           "shipped_spec_texts", "to_toml"]
 
-#: Targets: the parser and each CLI subcommand.
-TARGETS = ("parser", "analyze", "ring", "regions", "simulate", "report", "bench")
-#: A case running longer than this [s] is a hang.
+#: Targets: the parser, the spec loader (``load_spec`` on mutated shipped specs), each CLI subcommand, and
+#: ``report-spec``: ``stabtools report`` on a mutated spec file, stopped right after the spec is loaded.
+TARGETS = ("parser", "spec", "analyze", "ring", "regions", "simulate", "report", "report-spec", "bench")
+#: A case using more CPU time than this [s] is a hang (ten times as much wall time too, see :func:`_time_limit`).
 HANG_SECONDS = 10.0
 #: Appended to by code payloads if the parser ever executed one (it must stay empty).
 SENTINEL: list = []
@@ -51,23 +53,33 @@ class _Hang(BaseException):
 
 
 @contextlib.contextmanager
-def _time_limit(seconds: float):
-    """Raise :class:`_Hang` after ``seconds`` (SIGALRM, main thread only; otherwise only measured)."""
+def _time_limit(seconds: float, wall_seconds: float | None = None):
+    """Raise :class:`_Hang` after ``seconds`` of this process's CPU time (``ITIMER_PROF``) or ``wall_seconds`` of
+    wall time (``ITIMER_REAL``, default ``10 × seconds``); main thread only, otherwise only measured.
+
+    CPU time is what a case costs: on a shared machine (load average ≫ cores) wall time mostly measures the
+    other processes, and a computation that never ends still accrues CPU time.  The wall-clock backstop
+    catches a case that blocks without computing.
+    """
     usable = hasattr(signal, "setitimer") and _main_thread()
     if not usable:
         yield
         return
 
-    def on_alarm(signum, frame):
+    def on_timer(signum, frame):
         raise _Hang()
 
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    old_prof = signal.signal(signal.SIGPROF, on_timer)
+    old_alarm = signal.signal(signal.SIGALRM, on_timer)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
+    signal.setitimer(signal.ITIMER_REAL, wall_seconds if wall_seconds is not None else 10 * seconds)
     try:
         yield
     finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
         signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        signal.signal(signal.SIGPROF, old_prof)
+        signal.signal(signal.SIGALRM, old_alarm)
 
 
 def _main_thread() -> bool:
@@ -284,9 +296,9 @@ def _report_rejected_early(argv: list[str]) -> bool:
     fmt = argv[argv.index("--format") + 1] if "--format" in argv else None
     if fmt is not None and fmt not in ("md", "html", "md,html", "html,md"):
         return True
-    if len(argv) > 1 and not argv[1].startswith("--") and not argv[1].endswith("good.toml"):
-        return True
-    return "--out" in argv and not argv[argv.index("--out") + 1].endswith("rep")
+    # a bad spec path is refused before the analysis; a bad --out path may not be (the scratch directory itself
+    # is a valid one), so it does not count
+    return len(argv) > 1 and not argv[1].startswith("--") and not argv[1].endswith("good.toml")
 
 
 def _path(rng: random.Random, workdir: str, name: str) -> str:
@@ -332,6 +344,280 @@ def make_workdir(path: str) -> str:
     return path
 
 
+# -- spec generators ----------------------------------------------------------------------------------------
+
+#: The shipped specs the spec generator mutates (``stabtools/data/<name>.toml``).
+SHIPPED_SPECS = ("paper", "calibration", "custom_acc")
+_ODD_VALUES = [0, -1, 1, 2, 3, -1e9, 1e9, 10**12, 2**63, -(2**63), 1e308, -1e308, 5e-324, 0.5, -0.0,
+               math.nan, math.inf, -math.inf, True, False, "", "x", "ring", "idm", "ovrv", "type1", "paper",
+               "nan", "1e999", "\x00", "é" * 3, "a" * 300, [], [1], [1, 2], [math.nan, 1.0], [-1.0, -2.0],
+               [[1]], ["a"], [True], {}, {"a": 1}, {"start": 0, "stop": 1e9, "step": 1e-9},
+               {"start": 0, "stop": 1, "num": 10**9}, {"start": 1, "stop": 0, "step": 1}]
+_ODD_KEYS = ["x", "", " ", "name", "class", "params", "model", "expression", "size", "sizes", "attacks",
+             "delta", "delta1", "vehicles", "é", "a.b", "0", "__class__"]
+
+
+def shipped_spec_texts() -> dict[str, str]:
+    """The text of each shipped spec, by name (:data:`SHIPPED_SPECS`).
+
+    Returns
+    -------
+    dict of str to str
+    """
+    import importlib.resources
+
+    root = importlib.resources.files("stabtools") / "data"
+    return {name: (root / f"{name}.toml").read_text(encoding="utf-8") for name in SHIPPED_SPECS}
+
+
+def _toml_key(key: str) -> str:
+    if key and all(c.isascii() and (c.isalnum() or c in "-_") for c in key):
+        return key
+    return _toml_string(key)
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string: quotes, backslashes and control characters escaped, everything else literal."""
+    out = []
+    for c in text:
+        if c in '"\\':
+            out.append("\\" + c)
+        elif ord(c) < 0x20 or ord(c) == 0x7F:
+            out.append(f"\\u{ord(c):04x}")
+        else:
+            out.append(c)
+    return '"' + "".join(out) + '"'
+
+
+
+def _toml_value(value, depth: int = 0) -> str:
+    if depth > 200:
+        raise ValueError("too deep to write")
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v, depth + 1) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(v, depth + 1)}" for k, v in value.items()) + "}"
+    raise TypeError(type(value).__name__)
+
+
+def to_toml(data: dict) -> str:
+    """TOML text of a parsed spec: one ``key = value`` line per top-level key (inline tables and arrays).
+
+    Parameters
+    ----------
+    data : dict
+        A table as :mod:`tomllib` returns it (int, float incl. NaN/inf, bool, str, list, dict).
+
+    Returns
+    -------
+    str
+        Text that :func:`tomllib.loads` reads back to an equal table (NaN compares unequal).
+    """
+    return "".join(f"{_toml_key(k)} = {_toml_value(v)}\n" for k, v in data.items())
+
+
+def _leaves(data, path=()):
+    """Every (path, value) of a parsed table, tables and arrays included."""
+    yield path, data
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _leaves(v, (*path, k))
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            yield from _leaves(v, (*path, i))
+
+
+def _set(data, path, value):
+    node = data
+    for k in path[:-1]:
+        node = node[k]
+    node[path[-1]] = value
+
+
+def _delete(data, path):
+    node = data
+    for k in path[:-1]:
+        node = node[k]
+    del node[path[-1]]
+
+
+def _odd_value(rng: random.Random, old):
+    roll = rng.random()
+    if roll < 0.15 and isinstance(old, int | float) and not isinstance(old, bool):
+        return rng.choice([old * 10**rng.randrange(1, 12), -old, old + 1, old - 1, 0, old * 1e-9])
+    if roll < 0.22:  # deep nesting of arrays / inline tables
+        depth = rng.choice([5, 15, 17, 40, 400])
+        value = rng.choice([1, "x", {}])
+        for _ in range(depth):
+            value = [value] if rng.random() < 0.5 else {"a": value}
+        return value
+    return rng.choice(_ODD_VALUES)
+
+
+def generate_spec(rng: random.Random, texts: dict[str, str] | None = None) -> tuple[str, str]:
+    """A mutated copy of a shipped spec (seeded by ``rng``), and what was done to it.
+
+    Mutations: a value replaced by one of another type, NaN/inf, a huge, negative or scaled number, or a deep
+    nest; a key deleted or an unknown one added; many attacks; or the text itself byte-corrupted (flipped,
+    inserted, deleted or truncated characters).
+
+    Parameters
+    ----------
+    rng : random.Random
+        Seeded generator.
+    texts : dict, optional
+        Spec texts by name (default :func:`shipped_spec_texts`).
+
+    Returns
+    -------
+    text : str
+        TOML text (possibly invalid).
+    what : str
+        The mutation, e.g. ``"set ring.vehicles = -1"``.
+    """
+    import tomllib
+
+    texts = texts or _spec_texts()
+    name = rng.choice(sorted(texts))
+    text = texts[name]
+    roll = rng.random()
+    if roll < 0.25:
+        chars = list(text)
+        for _ in range(rng.choice([1, 1, 2, 5, 20])):
+            i = rng.randrange(len(chars))
+            op = rng.randrange(4)
+            ch = rng.choice(["=", "[", "]", "{", "}", '"', "'", ",", "\n", "#", ".", "-", "0", "9", "e", " ",
+                             "\x00", "\x7f", "\ufffd", "é", chr(rng.randrange(32, 127))])
+            if op == 0:
+                chars[i] = ch
+            elif op == 1:
+                chars.insert(i, ch)
+            elif op == 2:
+                del chars[i]
+            else:
+                chars = chars[:i]
+                break
+        return "".join(chars), f"{name}: corrupted text"
+    data = tomllib.loads(text)
+    if roll < 0.3:
+        n = rng.choice([0, 50, 1001, 5000])
+        first = data.get("attacks", [{}])[0] if data.get("attacks") else {}
+        data["attacks"] = [dict(first, name=f"a{i}") for i in range(n)]
+        return to_toml(data), f"{name}: {n} attacks"
+    items = [(p, v) for p, v in _leaves(data) if p]
+    path, old = rng.choice(items)
+    shown = ".".join(str(k) for k in path)
+    if roll < 0.42:
+        _delete(data, path)
+        what = f"deleted {shown}"
+    elif roll < 0.52 and isinstance(old, dict):
+        key = rng.choice(_ODD_KEYS)
+        old[key] = _odd_value(rng, None)
+        what = f"added {shown}.{key}"
+    else:
+        value = _odd_value(rng, old)
+        _set(data, path, value)
+        what = f"set {shown} = {str(value)[:40]}"
+    try:
+        return to_toml(data), f"{name}: {what}"
+    except ValueError:
+        return text, f"{name}: unchanged"
+
+
+_TEXTS: dict[str, str] = {}
+
+
+def _spec_texts() -> dict[str, str]:
+    if not _TEXTS:
+        _TEXTS.update(shipped_spec_texts())
+    return _TEXTS
+
+
+def check_spec_case(text: str) -> str | None:
+    """Load one spec text; ``None`` if the loader behaved (a Scenario, or one SpecError line naming the field).
+
+    Parameters
+    ----------
+    text : str
+        TOML text given to :func:`stabtools.report.spec.load_spec` (which takes a string holding a newline
+        or ``=`` as text, anything else as a path).
+
+    Returns
+    -------
+    str or None
+        The failure: an exception other than :class:`~stabtools.core.errors.SpecError`, a message of more than
+        one line or without a ``<field>: `` prefix, or a result that is not a Scenario.
+    """
+    import warnings
+
+    from stabtools.core.errors import SpecError
+    from stabtools.report.spec import Scenario, load_spec
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out = load_spec(text)
+    except SpecError as exc:
+        msg = str(exc)
+        if not msg or "\n" in msg:
+            return f"SpecError message not one line: {msg[:80]!r}"
+        head, sep, _ = msg.partition(": ")
+        if not sep or not head.strip():
+            return f"SpecError names no field: {msg[:80]!r}"
+        return None
+    except _Hang:
+        raise
+    except BaseException as exc:  # noqa: BLE001
+        return f"{type(exc).__name__}: {str(exc)[:120]}"
+    _OUTCOME["accepted"] = isinstance(out, Scenario)
+    return None if isinstance(out, Scenario) else f"returned {type(out).__name__}"
+
+
+def report_spec_argv(rng: random.Random, workdir: str, index: int) -> list[str]:
+    """``stabtools report <mutated spec file> --jobs 0 ...``: the spec is read, checked and loaded, then the
+    out-of-range ``--jobs`` (checked after the spec) stops the run before any analysis.
+
+    Parameters
+    ----------
+    rng : random.Random
+        Seeded generator.
+    workdir : str
+        Scratch directory (the spec file is written there).
+    index : int
+        Case number (names the file).
+
+    Returns
+    -------
+    argv : list of str
+    what : str
+        The spec's mutation (:func:`generate_spec`).
+    """
+    text, what = generate_spec(rng)
+    data = text.encode("utf-8", "surrogatepass")
+    if rng.random() < 0.05:  # bytes that are not UTF-8
+        i = rng.randrange(len(data) + 1)
+        data = data[:i] + rng.choice([b"\xff", b"\xc3", b"\xed\xa0\x80", b"\x00"]) + data[i:]
+    path = os.path.join(workdir, f"spec-{index % 8}.toml")
+    with open(path, "wb") as fh:
+        fh.write(data)
+    argv = ["report", path, "--jobs", "0", "--out", os.path.join(workdir, "rep"), "--format", "md", "--quiet"]
+    if rng.random() < 0.2:
+        argv += ["--size", rng.choice(["paper", "reduced", "tiny", ""])]
+    return argv, what
+
+
 # -- running cases ---------------------------------------------------------------------------------------------
 
 
@@ -367,10 +653,11 @@ def check_parser_case(text: str) -> str | None:
         return f"returned {type(out).__name__}"
     if SENTINEL:
         return "a payload executed (sentinel set)"
+    _OUTCOME["accepted"] = True
     return None
 
 
-def run_case(main: Callable[[list[str]], int], argv: list[str]) -> str | None:
+def run_case(main: Callable[[list[str]], int], argv: list[str], *, warnings_allowed: bool = False) -> str | None:
     """Run ``main(argv)`` in process; ``None`` if it behaved, else a short description of the failure.
 
     Parameters
@@ -379,6 +666,9 @@ def run_case(main: Callable[[list[str]], int], argv: list[str]) -> str | None:
         The CLI entry point ``main(argv) -> exit code``.
     argv : list of str
         Arguments.
+    warnings_allowed : bool, default False
+        Accept ``stabtools: warning: ...`` lines before the one error line (``report`` prints the spec's
+        warnings, e.g. an attack value outside the admissible set, before it stops).
 
     Returns
     -------
@@ -393,15 +683,20 @@ def run_case(main: Callable[[list[str]], int], argv: list[str]) -> str | None:
     except BaseException as exc:  # noqa: BLE001
         return f"escaped {type(exc).__name__}: {str(exc)[:120]}"
     stdout, stderr = out.getvalue(), err.getvalue()
+    _OUTCOME["stderr"] = stderr
     if "Traceback" in stderr:
         return "traceback on stderr"
     if code not in (0, 2):
         return f"exit {code}: {stderr.strip()[:160]}"
     if code == 2:
         lines = stderr.splitlines()
+        if warnings_allowed:
+            lines = [ln for ln in lines if not ln.startswith("stabtools: warning: ")]
         if len(lines) != 1 or not lines[0].startswith("stabtools: error: "):
             return f"exit 2 with {len(lines)} stderr lines: {stderr[:160]!r}"
-    elif "--json" in argv and "--help" not in argv:
+    else:
+        _OUTCOME["accepted"] = True
+    if code == 0 and "--json" in argv and "--help" not in argv:
         try:
             json.loads(stdout, parse_constant=_refuse_constant)
         except ValueError as exc:
@@ -422,48 +717,101 @@ def _cli_main() -> Callable[[list[str]], int]:
 
 
 def run_target(target: str, n: int, *, seed: int = 0, main: Callable | None = None, workdir: str | None = None,
-               hang_seconds: float = HANG_SECONDS) -> dict:
-    """Run ``n`` generated cases for one target.
+               hang_seconds: float = HANG_SECONDS, budget_s: float | None = None) -> dict:
+    """Run ``n`` generated cases for one target (fewer if ``budget_s`` of wall time runs out first).
+
+    Parameters
+    ----------
+    target : str
+        One of :data:`TARGETS`.
+    n : int
+        Cases to run.
+    seed : int, default 0
+        Seed of the case generator (the same seed gives the same cases).
+    main : callable, optional
+        The CLI entry point (default: the ``stabtools`` console script).
+    workdir : str, optional
+        Scratch directory (default: a temporary one, removed afterwards).
+    hang_seconds : float, default :data:`HANG_SECONDS`
+        CPU seconds after which a case is a hang.
+    budget_s : float, optional
+        Stop starting new cases after this many wall seconds (the counts say how many ran).
 
     Returns
     -------
     dict
-        ``cases``, ``failures``, ``tracebacks``, ``hangs``, ``bad_json``, ``slowest_s``, ``slowest_case`` and up to
-        five ``examples`` of failures.
+        ``cases``, ``accepted`` (a Scenario, a parsed expression or exit 0), ``failures``, ``tracebacks``,
+        ``hangs``, ``bad_json``, ``slowest_s`` (CPU seconds of the slowest case), ``slowest_wall_s`` (its wall
+        time), ``slowest_case``, ``budget_exhausted`` and up to five ``examples`` of failures.
     """
     rng = random.Random(f"{target}:{seed}")
-    stats = {"cases": 0, "failures": 0, "tracebacks": 0, "hangs": 0, "bad_json": 0, "slowest_s": 0.0,
-             "slowest_case": None, "examples": []}
-    if target != "parser" and main is None:
+    stats = {"cases": 0, "accepted": 0, "failures": 0, "tracebacks": 0, "hangs": 0, "bad_json": 0,
+             "slowest_s": 0.0, "slowest_wall_s": 0.0, "slowest_case": None, "budget_exhausted": False,
+             "examples": []}
+    in_process = target in ("parser", "spec")
+    if not in_process and main is None:
         main = _cli_main()
+    start = time.perf_counter()
     with contextlib.ExitStack() as stack:
-        if workdir is None and target != "parser":
+        if workdir is None and not in_process:
             workdir = make_workdir(stack.enter_context(tempfile.TemporaryDirectory(prefix="stabtools-rel-")))
-        for _ in range(n):
-            case = generate_expression(rng) if target == "parser" else generate_argv(target, rng, workdir)
-            t0 = time.perf_counter()
+        for i in range(n):
+            if budget_s is not None and time.perf_counter() - start > budget_s:
+                stats["budget_exhausted"] = True
+                break
+            case, shown = _case(target, rng, workdir, i)
+            _OUTCOME.update(accepted=False, stderr="")
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 with _time_limit(hang_seconds):
-                    failure = check_parser_case(case) if target == "parser" else run_case(main, case)
+                    failure = _check(target, main, case)
             except _Hang:
                 failure = f"hang > {hang_seconds:g} s"
                 stats["hangs"] += 1
-            elapsed = time.perf_counter() - t0
+            cpu, wall = time.process_time() - c0, time.perf_counter() - t0
             stats["cases"] += 1
-            if elapsed > stats["slowest_s"]:
-                stats["slowest_s"], stats["slowest_case"] = elapsed, case if isinstance(case, str) else " ".join(case)
+            if target == "report-spec":  # the spec loaded: only the --jobs 0 put after it stopped the run
+                _OUTCOME["accepted"] = "stabtools: error: --jobs:" in _OUTCOME.get("stderr", "")
+            stats["accepted"] += bool(_OUTCOME["accepted"] and failure is None)
+            if cpu > stats["slowest_s"]:
+                stats["slowest_s"], stats["slowest_wall_s"], stats["slowest_case"] = cpu, wall, shown[:200]
             if failure is not None:
                 stats["failures"] += 1
-                if "Traceback" in failure or "escaped" in failure or failure.startswith("exit 1"):
+                if "Traceback" in failure or "escaped" in failure or failure.startswith("exit 1") or \
+                        (in_process and failure.split(":")[0].isidentifier() and "Error" in failure.split(":")[0]):
                     stats["tracebacks"] += 1
                 if "JSON" in failure:
                     stats["bad_json"] += 1
                 if len(stats["examples"]) < 5:
-                    shown = case if isinstance(case, str) else " ".join(case)
                     stats["examples"].append(f"{shown[:160]!r}: {failure}")
-    if isinstance(stats["slowest_case"], str):
-        stats["slowest_case"] = stats["slowest_case"][:200]
     return stats
+
+
+#: Whether the last case was accepted (set by the checks; read by :func:`run_target`).
+_OUTCOME: dict = {"accepted": False, "stderr": ""}
+
+
+def _case(target: str, rng: random.Random, workdir: str | None, i: int) -> tuple:
+    """One generated case of ``target`` and how to show it (a spec by its mutation, not its text)."""
+    if target == "parser":
+        case = generate_expression(rng)
+        return case, case
+    if target == "spec":
+        text, what = generate_spec(rng)
+        return text, what
+    if target == "report-spec":
+        argv, what = report_spec_argv(rng, workdir, i)
+        return argv, f"{' '.join(argv)} [{what}]"
+    argv = generate_argv(target, rng, workdir)
+    return argv, " ".join(argv)
+
+
+def _check(target: str, main, case) -> str | None:
+    if target == "parser":
+        return check_parser_case(case)
+    if target == "spec":
+        return check_spec_case(case)
+    return run_case(main, case, warnings_allowed=target == "report-spec")
 
 
 def benchmark(*, quick: bool = False, cases: int | None = None, targets=TARGETS) -> dict:
@@ -475,20 +823,22 @@ def benchmark(*, quick: bool = False, cases: int | None = None, targets=TARGETS)
         20 cases per target instead of 10,000.
     cases : int, optional
         Cases per target (overrides ``quick``; the environment variable ``STABTOOLS_RELIABILITY_CASES`` too).
+        ``STABTOOLS_RELIABILITY_SECONDS`` caps each target's wall time (the figures give the cases that ran).
     targets : sequence of str
         Subset of :data:`TARGETS`.
 
     Returns
     -------
     dict
-        ``reliability.<target>.cases``, ``.failures``, ``.tracebacks``, ``.hangs``, ``.bad_json``, ``.slowest_s``,
-        ``.slowest_case``, ``.examples`` and ``reliability.sentinel_ok``.
+        ``reliability.<target>.<figure>`` for each figure of :func:`run_target`, ``.wall_s``,
+        ``reliability.sentinel_ok`` and ``reliability.total_failures``.
     """
     n = cases or int(os.environ.get("STABTOOLS_RELIABILITY_CASES", "0")) or (20 if quick else 10_000)
+    budget = float(os.environ.get("STABTOOLS_RELIABILITY_SECONDS", "0")) or None
     out: dict = {}
     for target in targets:
         t0 = time.perf_counter()
-        stats = run_target(target, n)
+        stats = run_target(target, n, budget_s=budget)
         for key, value in stats.items():
             out[f"reliability.{target}.{key}"] = value
         out[f"reliability.{target}.wall_s"] = time.perf_counter() - t0
