@@ -176,7 +176,9 @@ def test_sweep_grid_takes_the_largest_value_over_other_axes():
     np.testing.assert_array_equal(z, [[5.0, np.nan], [-1.0, np.nan]])
     xs, ys, z = sweep_grid(rows, "a", None, "v")
     assert ys == [None] and z.tolist() == [[5.0, pytest.approx(np.nan, nan_ok=True)]]
-    fig = sweep_heatmap_plot(rows, "a", "b", [("v", "v [-]")])
+    fig = sweep_heatmap_plot(rows, "a", "b", [("v", "v [-]")], mark="c")
     assert len(fig.axes) == 2  # the panel and its colour bar
+    cells = sorted(t.get_text() for t in fig.axes[0].texts)
+    assert cells == ["-1", "5 ×", "—", "—"]  # (1, x) holds a row with c = 1; (2, x) has no value
     with pytest.raises(ValueError, match="ax must hold 1 Axes"):
         sweep_heatmap_plot(rows, "a", "b", [("v", "v")], ax=list(fig.axes))

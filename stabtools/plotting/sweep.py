@@ -74,7 +74,8 @@ def _label(v) -> str:
 
 
 def sweep_heatmap_plot(rows: Sequence[Mapping], x: str, y: str | None, panels: Sequence[tuple[str, str]], *,
-                       ax=None, diverging: Sequence[bool] | None = None, title: str | None = None) -> Figure:
+                       ax=None, diverging: Sequence[bool] | None = None, title: str | None = None,
+                       mark: str | None = None) -> Figure:
     """Heat maps of sweep columns over ``x`` × ``y``, one panel per column, each cell annotated.
 
     Parameters
@@ -92,6 +93,8 @@ def sweep_heatmap_plot(rows: Sequence[Mapping], x: str, y: str | None, panels: S
         ``max_real_eig``.
     title : str, optional
         Figure title.
+    mark : str, optional
+        A boolean column (e.g. ``"collided"``): cells where any scenario has it true get a "×" after the value.
 
     Returns
     -------
@@ -112,6 +115,9 @@ def sweep_heatmap_plot(rows: Sequence[Mapping], x: str, y: str | None, panels: S
             raise ValueError(f"ax must hold {n} Axes for {n} panel(s); got {len(axes)}")
         fig = axes[0].figure
     signed = list(diverging) if diverging is not None else [c == "max_real_eig" for c, _ in panels]
+    marked = None
+    if mark is not None:
+        marked = sweep_grid([{**r, "_m": 1.0 if r.get(mark) else 0.0} for r in rows], x, y, "_m")[2] > 0
     for a, (column, label), div in zip(axes, panels, signed, strict=True):
         xs, ys, z = sweep_grid(rows, x, y, column)
         finite = z[np.isfinite(z)]
@@ -122,8 +128,10 @@ def sweep_heatmap_plot(rows: Sequence[Mapping], x: str, y: str | None, panels: S
         im = a.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", **kw)
         for i in range(z.shape[0]):
             for j in range(z.shape[1]):
-                a.text(j, i, "—" if not np.isfinite(z[i, j]) else f"{z[i, j]:.3g}", ha="center", va="center",
-                       fontsize=7, color="black")
+                cell = "—" if not np.isfinite(z[i, j]) else f"{z[i, j]:.3g}"
+                if marked is not None and marked[i, j]:
+                    cell += " ×"
+                a.text(j, i, cell, ha="center", va="center", fontsize=7, color="black")
         a.set_xticks(range(len(xs)), [_label(v) for v in xs], fontsize=7)
         a.set_yticks(range(len(ys)), ["" if v is None else _label(v) for v in ys], fontsize=7)
         a.set_xlabel(x)

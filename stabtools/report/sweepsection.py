@@ -162,11 +162,13 @@ def section_sweep(ctx) -> Section:
                   formats=".4g")
     fig = sweep_heatmap_plot(rows, sw.x, sw.y, [("max_real_eig", "predicted max Re λ [1/s]"),
                                                 (column, f"simulated p_r, TTC {sw.threshold:g} s [%]")],
-                             title=f"Sweep over {sw.x}" + (f" × {sw.y}" if sw.y else ""))
+                             title=f"Sweep over {sw.x}" + (f" × {sw.y}" if sw.y else ""), mark="collided")
     others = [a for a in axes if a not in (sw.x, sw.y)]
-    caption = ("Left: the linear prediction (largest real part of the ring's eigenvalues; red unstable). Right: the "
-               f"simulated p_r at TTC {sw.threshold:g} s." + (f" Each cell shows the largest value over "
-                                                             f"{', '.join(others)}." if others else ""))
+    caption = ("Left: the linear prediction (largest real part of the ring's eigenvalues; red unstable). Right: "
+               f"the simulated p_r at TTC {sw.threshold:g} s (—: undefined: a collision during the warm-up or a "
+               "failed scenario). ×: a scenario of the cell collided.")
+    if others:
+        caption += f" Each cell shows the largest value over {', '.join(others)}."
     text = Text(f"{len(rows)} scenarios: the spec's ring with " + ", ".join(
         f"{k} ∈ {{{', '.join(_show(v) for v in vals)}}}" for k, vals in sw.axes.items())
         + f" (attack `{sw.attack}`), horizon {sw.duration:g} s, dt {spec.simulation.dt:g} s, warm-up "
