@@ -60,7 +60,8 @@ def test_wall_clock_values_go_to_timings_json_not_summary(reduced, tmp_path):
     assert any(k.endswith(".solve_time") for k in reduced.timings["solve_time_s"])
     out = write_report(reduced, tmp_path / "rep", formats=("md",))
     timings = json.loads((out / "timings.json").read_text())
-    assert set(timings) == {"analyses_s", "solve_time_s", "jobs"} and timings["jobs"] == 2
+    assert set(timings) == {"analyses_s", "analyses_cpu_s", "solve_time_s", "jobs"} and timings["jobs"] == 2
+    assert set(timings["analyses_cpu_s"]) == set(timings["analyses_s"]) - {"total"}
 
 
 def test_pop_wall_clock_moves_nested_values_by_path():

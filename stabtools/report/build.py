@@ -100,6 +100,8 @@ class UnitResult:
         Wall time of the unit [s].
     files : dict of str to str
         Extra data files it produced (``data/<name>`` → text).
+    cpu_seconds : float
+        CPU time of the process running the unit, spent on it [s] (:func:`time.process_time`).
     """
 
     name: str
@@ -110,6 +112,7 @@ class UnitResult:
     warnings: tuple[str, ...]
     seconds: float
     files: dict = dataclasses.field(default_factory=dict)
+    cpu_seconds: float = 0.0
 
 
 def _comparison_section(ctx: ReportContext) -> Section:
@@ -200,7 +203,7 @@ def run_unit(spec: Scenario, name: str, part: str | None = None) -> UnitResult:
     if name not in SECTIONS and name not in sims:
         raise ParameterError(f"unknown analysis '{name}'; choose from {', '.join([*SECTIONS, *sims])}")
     ctx = ReportContext(_unit_spec(spec, name, part), quiet=True)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         warnings.simplefilter("ignore", category=RuntimeWarning)  # numpy NaN arithmetic on masked points
@@ -212,7 +215,7 @@ def run_unit(spec: Scenario, name: str, part: str | None = None) -> UnitResult:
             section = (SECTIONS.get(name) or sims[name])(ctx)
     notes = tuple(sorted({f"{w.category.__name__}: {w.message}" for w in caught}))
     return UnitResult(name, part, section, dict(ctx.summary), tuple(ctx.comparisons), notes,
-                      time.perf_counter() - t0, dict(ctx.files))
+                      time.perf_counter() - t0, dict(ctx.files), time.process_time() - c0)
 
 
 def _run_payload(payload: tuple) -> UnitResult:
@@ -337,7 +340,8 @@ def build_report(spec: Scenario | str | Path | None = None, *, size: str | None 
     -------
     Report
         Sections, ``summary`` (``summary.json``), ``meta`` and ``timings`` (``timings.json``: per-analysis
-        seconds summed over its units, ``total`` the wall time, and the solvers' ``solve_time`` values).
+        wall and CPU seconds summed over its units, ``total`` the wall time, ``jobs``, and the solvers'
+        ``solve_time`` values).
 
     Raises
     ------
@@ -361,6 +365,7 @@ def build_report(spec: Scenario | str | Path | None = None, *, size: str | None 
     units = plan_units(spec)
     results = _run_units(spec, units, jobs=jobs, scheduler=scheduler, dask_local=dask_local, quiet=quiet)
     todo = list(dict.fromkeys(name for name, _ in units))
+    cpu: dict[str, float] = {}
     for name in todo:
         group = [r for r in results if r.name == name]
         section, summary, comparisons, notes = _merge_group(group)
@@ -370,6 +375,7 @@ def build_report(spec: Scenario | str | Path | None = None, *, size: str | None 
         if notes:
             ctx.summary.setdefault("warnings", {})[name] = notes
         ctx.timings[name] = sum(r.seconds for r in group)
+        cpu[name] = sum(r.cpu_seconds for r in group)
         for r in group:
             ctx.files.update(r.files)
     if spec.report.paper_comparison:
@@ -381,7 +387,8 @@ def build_report(spec: Scenario | str | Path | None = None, *, size: str | None 
     if ctx.comparisons:
         sections.insert(1, _comparison_section(ctx))
     ctx.timings["total"] = time.perf_counter() - t_start
-    timings = {"analyses_s": dict(ctx.timings), "solve_time_s": _pop_wall_clock(ctx.summary), "jobs": jobs}
+    timings = {"analyses_s": dict(ctx.timings), "analyses_cpu_s": cpu, "solve_time_s": _pop_wall_clock(ctx.summary),
+               "jobs": jobs}
     meta = {"stabtools": __version__, "spec": spec.source, "size": spec.size,
             "numpy": np.__version__, "analyses": todo}
     return Report(spec.report.title, tuple(sections), ctx.summary, spec.report.description, meta, timings,
