@@ -1,6 +1,11 @@
-"""Shared test plumbing: non-interactive matplotlib, figures closed after each test."""
+"""Shared test plumbing: non-interactive matplotlib, figures closed after each test, and results that several
+tests only read built once per test session (across pytest-xdist workers too)."""
 
 from __future__ import annotations
+
+import fcntl
+import os
+import pickle
 
 import matplotlib
 
@@ -19,3 +24,33 @@ settings.load_profile("stabtools")
 def _close_figures():
     yield
     plt.close("all")
+
+
+def session_once(tmp_path_factory, name: str, build):
+    """``build()`` run once per test session, whichever xdist worker asks first; the others load its result.
+
+    The result is pickled into the session's shared temporary directory (the parent of every worker's
+    ``basetemp``, new for each session, so nothing from an earlier run or another checkout is ever read) under
+    an exclusive file lock: the first worker builds, the others wait for it and unpickle.
+    """
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent
+    path = root / f"session-{name}.pickle"
+    with open(root / f"session-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if path.exists():
+            return pickle.loads(path.read_bytes())
+        value = build()
+        tmp = path.with_suffix(".tmp")
+        tmp.write_bytes(pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL))
+        tmp.replace(path)
+        return value
+
+
+@pytest.fixture(scope="session")
+def reduced_report(tmp_path_factory):
+    """The default (paper) report at ``size="reduced"``, its units run on 2 processes; tests only read it."""
+    from stabtools.report.build import build_report
+
+    return session_once(tmp_path_factory, "reduced-report", lambda: build_report(size="reduced", jobs=2))
