@@ -378,21 +378,23 @@ def test_sec5_2_1_growth_rate_increases_with_delta_over_the_sweep():
     assert np.all(np.diff(g) > 0)
 
 
-def _long_runs(duration=3600.0):
+@pytest.fixture(scope="module")
+def long_runs():
+    """The Figs 6 and 8 settings over 3600 s (studies.claims.long_horizon_evidence, run once per module)."""
     from stabtools.studies.claims import long_horizon_evidence
     from stabtools.studies.paper_ring import TYPE1_FIG5_DELTAS, TYPE2_PAIRS, paper_ring
 
     sets = [(f"{d}", "type1", {"delta": d}, paper_ring("type1", {"delta": d})) for d in TYPE1_FIG5_DELTAS]
     sets += [(f"{a},{b}", "type2", {"delta1": a, "delta2": b}, paper_ring("type2", {"delta1": a, "delta2": b}))
              for a, b in TYPE2_PAIRS]
-    return long_horizon_evidence(sets, duration=duration, warmup=300.0)
+    return long_horizon_evidence(sets, duration=3600.0, warmup=300.0)
 
 
 @pytest.mark.slow
-def test_sec5_long_horizon_oscillation_claims():
+def test_sec5_long_horizon_oscillation_claims(long_runs):
     # The paper's Figs 6 and 8 settings over 3600 s from the report's start (uniform 30 m gaps at v*, vehicle 0,
     # an HDV, 1 m/s slower).  Our simulation; the claims are the paper's (§5.2.1, §5.3.1).
-    ev = _long_runs()
+    ev = long_runs
     i1, i2 = ev.select("type1"), ev.select("type2")
     t = ev.collision_time
     # §5.2.1 holds: collisions come earlier as δ grows (δ = -0.10, 0, 0.06, 0.10 in that order)
@@ -412,13 +414,13 @@ def test_sec5_long_horizon_oscillation_claims():
 
 
 @pytest.mark.slow
-def test_figs3_4_lambda2_magnitude_does_not_order_destabilisation():
+def test_figs3_4_lambda2_magnitude_does_not_order_destabilisation(long_runs):
     # E9: λ̂2 of the attacked ACC (eq. 4.5, rising with δ1 on the §5.3 box) orders neither the ring's growth rates
     # nor the 3600 s collision times of the Type II settings; τ-b and pair counts from studies.claims.kendall_tau
     # (checked against scipy in tests/test_claims.py).
     from stabtools.studies.claims import kendall_tau
 
-    ev = _long_runs()
+    ev = long_runs
     i2 = ev.select("type2")
     k1, k2, tau = 0.05, 0.10, 2.5
     lam = np.array([(2 * (1 + g["delta1"]) ** 2 - tau**2 * k1 * (1 + g["delta1"])
