@@ -61,7 +61,6 @@ KIND_ELSEWHERE = {
     "stabtools.sim.initial.InitialCondition",       # kind of initial condition
     "stabtools.report.spec_types.ScheduleSpec",     # kind of schedule
     "stabtools.report.spec_types.PerturbationSpec",  # kind of perturbation
-    "stabtools.report.spec_types.AttackSpec",       # dataclass field behind the TOML key ``attack``
     "stabtools.report.spec_fields.Key",             # kind of TOML value
     "stabtools.report.spec_fields.key",
     "stabtools.regions.tocasadi.casadi_function",   # casadi symbol class (SX / MX)
@@ -242,6 +241,13 @@ def test_toml_keys_linked_to_the_api_have_the_api_name():
 def test_attack_choices_agree_across_api_cli_toml():
     (attack_key,) = [k for k in keys(spec_types.AttackSpec) if k.name == "attack"]
     assert tuple(attack_key.constraints["choices"]) == ATTACKS == ATTACK_CHOICES
+
+
+def test_attack_spec_field_is_attack_with_the_old_name_as_alias():
+    spec = load_spec("[[attacks]]\nattack = 'type2'\ndelta1 = 0.1", check=False)
+    (att,) = spec.attacks
+    assert att.attack == att.kind == "type2" and att.params == ("delta1", "delta2")
+    assert "kind" not in _params(spec_types.AttackSpec)
 
 
 SPEC_NEW = """

@@ -162,7 +162,7 @@ def _section_regions(ctx: ReportContext) -> Section:
         att = ctx.spec.attack(name)
         notes: list[str] = []
         bounds = _open_box(att.bounds, notes)
-        if att.kind == "type1":
+        if att.attack == "type1":
             lo, hi = bounds["delta"]
             regs = [region(acc, "type1", speed, (lo, hi), kind=k) for k in ("destabilizing", "degrading")]
             grid = attacked_lambda2_grid(acc, "type1", speed, delta=np.linspace(lo, hi, max(cfg.n_grid, 201)))
@@ -178,7 +178,7 @@ def _section_regions(ctx: ReportContext) -> Section:
                                 "at an admissible bound inside the set; a degrading-set root within "
                                 f"{SNAP_TOL:g} of 0 is shown as 0, since δ = 0 is the unattacked ACC)."))
             summary[name] = {r.kind: r.to_json() for r in regs}
-        elif att.kind == "type2":
+        elif att.attack == "type2":
             b1, b2 = bounds["delta1"], bounds["delta2"]
             regs = [region(acc, "type2", speed, (b1, b2), kind=k, n_grid=cfg.n_grid)
                     for k in ("destabilizing", "degrading")]
@@ -325,9 +325,9 @@ def _section_worst_case(ctx: ReportContext) -> Section:
         notes: list[str] = []
         bounds = _open_box(att.bounds, notes)
         sols = {
-            "worst λ2": worst_attack(acc, att.kind, speed, bounds, rdc_margin=cfg.rdc_margin),
-            "worst ‖G‖∞": worst_attack(acc, att.kind, speed, bounds, objective="hinf", rdc_margin=cfg.rdc_margin),
-            "stealthiest destabilising": stealthiest_attack(acc, att.kind, speed, bounds, rdc_margin=cfg.rdc_margin),
+            "worst λ2": worst_attack(acc, att.attack, speed, bounds, rdc_margin=cfg.rdc_margin),
+            "worst ‖G‖∞": worst_attack(acc, att.attack, speed, bounds, objective="hinf", rdc_margin=cfg.rdc_margin),
+            "stealthiest destabilising": stealthiest_attack(acc, att.attack, speed, bounds, rdc_margin=cfg.rdc_margin),
         }
         entry = {k: s.to_dict() for k, s in sols.items()}
         for label, s in sols.items():
@@ -340,12 +340,12 @@ def _section_worst_case(ctx: ReportContext) -> Section:
         rows.append((name, "worst for the ring (max Re λ)", gains, "ring max Re λ", ring_sol.max_real_eig,
                      None, ring_sol.status, f"{ring_sol.message} (unattacked ring: "
                                             f"{ring_sol.baseline_max_real_eig:.4g} 1/s)"))
-        budget = minimal_budget(acc, att.kind, list(cfg.budget_speeds), rdc_margin=cfg.rdc_margin)
+        budget = minimal_budget(acc, att.attack, list(cfg.budget_speeds), rdc_margin=cfg.rdc_margin)
         entry["minimal_budget"] = budget.to_dict()
         blocks.append(Table(f"budget-{name}", ("speed [m/s]", "minimal budget", "status"),
                             tuple(zip(budget.speeds.tolist(), budget.budget.tolist(), budget.status, strict=True)),
                             f"Smallest bound for which an admissible destabilising `{name}` attack exists."))
-        if att.kind == "type2":
+        if att.attack == "type2":
             for level in ("lambda2", "degrading"):
                 tr = trace_boundary(acc, "type2", speed, bounds, level=level, n_grid=cfg.n_grid,
                                     rdc_margin=cfg.rdc_margin)
@@ -400,7 +400,7 @@ def _section_mixed_ring(ctx: ReportContext) -> Section:
         def factory(gains, att=att):
             return spec.ring_at(att, gains)
 
-        if att.kind == "type1":
+        if att.attack == "type1":
             if "delta" in att.bounds:
                 lo, hi = att.bounds["delta"]
             else:

@@ -116,7 +116,7 @@ def _section_simulations(ctx) -> Section:
         if att.stochastic:
             blocks.extend(_stochastic_run(ctx, att, summary))
             continue
-        if att.kind == "type1":
+        if att.attack == "type1":
             exp = type1_trajectories([s["delta"] for s in att.settings], **kw)
         else:
             exp = type2_trajectories([(s["delta1"], s["delta2"]) for s in att.settings], **kw)
@@ -139,14 +139,14 @@ def _section_simulations(ctx) -> Section:
                                          "silent)."))
         late = _late_speed_std(exp.result, spec.simulation.warmup)
         summary[name]["late_speed_std"] = late.tolist()
-        rows_claims = _oscillation_claims(att.kind, exp.gains, late) if spec.report.paper_comparison else []
+        rows_claims = _oscillation_claims(att.attack, exp.gains, late) if spec.report.paper_comparison else []
         if rows_claims:
             blocks.append(Text("Oscillation claims are judged by the speed spread averaged after the warm-up "
                                f"(t ≥ {spec.simulation.warmup:g} s, before any collision): the uniform 30 m start "
                                "is not the mixed equilibrium, so the first minute is a transient for every "
                                "setting."))
             blocks.append(ctx.compare(f"oscillations {name}", rows_claims))
-        if spec.report.paper_comparison and att.kind == "type1":
+        if spec.report.paper_comparison and att.attack == "type1":
             cmp = []
             for b, g in enumerate(exp.gains):
                 d = g["delta"]
@@ -234,7 +234,7 @@ def _section_ttc(ctx) -> Section:
     followers = cfg.samples != "all"
     for name in cfg.attacks:
         att = spec.attack(name)
-        if att.stochastic or att.kind != "type1":
+        if att.stochastic or att.attack != "type1":
             blocks.append(_process_ttc(ctx, att, cfg, followers, summary))
             continue
         deltas = [s["delta"] for s in att.settings]
@@ -306,7 +306,7 @@ def _process_ttc(ctx, att, cfg, followers: bool, summary) -> Table:
 def _sensitivity_block(ctx) -> Section:
     spec = ctx.spec
     sim = spec.simulation
-    att = next((spec.attack(n) for n in spec.analyses.simulations.attacks if spec.attack(n).kind == "type1"), None)
+    att = next((spec.attack(n) for n in spec.analyses.simulations.attacks if spec.attack(n).attack == "type1"), None)
     ttc_att = next((spec.attack(n) for n in spec.analyses.ttc_table.attacks), None)
     if att is None or ttc_att is None:
         return Section("Sensitivity to the unstated choices", (Text("No Type I simulation in this spec."),))
@@ -381,7 +381,7 @@ def _section_fd(ctx) -> Section:
     for name in cfg.attacks:
         att = spec.attack(name)
         kw = {**_common(spec), "duration": cfg.duration, "warmup": cfg.warmup, "layout": ring_factory(spec, att)}
-        if att.kind == "type1":
+        if att.attack == "type1":
             exp = type1_fundamental_diagrams([s["delta"] for s in att.settings], cfg.lengths, **kw)
         else:
             exp = type2_fundamental_diagrams([(s["delta1"], s["delta2"]) for s in att.settings], cfg.lengths, **kw)
@@ -394,7 +394,7 @@ def _section_fd(ctx) -> Section:
         blocks.append(Table(f"capacity-{name}", ("setting", "capacity [veh/h]", "at density [veh/km]"), rows,
                             f"Capacity per `{name}` setting."))
         if spec.report.paper_comparison:
-            blocks.append(ctx.compare(f"fundamental diagrams {name}", _fd_claims(att.kind, exp)))
+            blocks.append(ctx.compare(f"fundamental diagrams {name}", _fd_claims(att.attack, exp)))
     ctx.summary["fundamental_diagrams"] = summary
     return Section(f"Fundamental diagrams (Figs {V.PAPER_FIGURES['FD_type_I']} and "
                    f"{V.PAPER_FIGURES['FD_type_II']})", tuple(blocks), anchor="fd")
@@ -557,14 +557,14 @@ def _section_energy(ctx) -> Section:
         if crashed:
             verdicts.append(f"{', '.join(crashed)} collided before the horizon; their figures (table) cover only the "
                             "time before the collision and are left out of the ranges.")
-        if att.kind == "type1":
+        if att.attack == "type1":
             delta_of = {lbl: s_["delta"] for lbl, (s_, _) in zip(labels, pairs, strict=True)}
             positive = {k: v for k, v in ring_change.items() if delta_of[k] > 0}
             if positive and len(positive) < len(ring_change):
                 verdicts.append(V.energy_change_verdict(
                     positive, what="The gains δ > 0 (the paper's degrading Type I attacks, eq. 3.21)",
                     model=cfg.model))
-        if att.kind == "type2":
+        if att.attack == "type2":
             # the paper's degrading Type II set: λ̂2 > λ2 of the attacked ACC at the ring's speed (eq. 4.18)
             d1 = np.array([s_["delta1"] for s_, _ in pairs])
             d2 = np.array([s_["delta2"] for s_, _ in pairs])

@@ -180,7 +180,7 @@ class Scenario:
         -------
         CarFollowingModel
         """
-        return attack_model(self.acc_model, self.attack(attack).kind)
+        return attack_model(self.acc_model, self.attack(attack).attack)
 
     # -- rings ---------------------------------------------------------------------------------------------
     def ring_at(
@@ -214,13 +214,13 @@ class Scenario:
         attacked, params = None, {}
         if attack is not None:
             a = self.attack(attack)
-            attacked = attack_model(acc, a.kind)
+            attacked = attack_model(acc, a.attack)
             if setting is None and len(a.settings) == 1:
                 setting = a.settings[0]
             params = dict(setting or {})
             extra = set(params) - set(a.params)
             if extra:
-                raise SpecError(f"{a.kind} attack '{a.name}' has no parameter {sorted(extra)[0]}")
+                raise SpecError(f"{a.attack} attack '{a.name}' has no parameter {sorted(extra)[0]}")
         att, acc_idx = set(r.attacked_indices), set(r.acc_indices)
         vehicles = []
         for i in range(r.vehicles):
@@ -283,7 +283,7 @@ class Scenario:
             f"- ring: {r.vehicles} vehicles on {_num(r.length)} m; HDV `{r.hdv}`, ACC `{r.acc}` "
             f"({len(r.acc_indices)} ACCs, {len(r.attacked_indices)} attacked)",
             "- attacks: "
-            + ", ".join(f"`{a.name}` ({a.kind}, {len(a.settings)} settings)" for a in self.attacks),
+            + ", ".join(f"`{a.name}` ({a.attack}, {len(a.settings)} settings)" for a in self.attacks),
             f"- analyses: {', '.join(self.analyses.enabled())}",
             f"- simulation: dt {_num(self.simulation.dt)} s, {_num(self.simulation.duration)} s, "
             f"{self.simulation.scheme}",
@@ -516,7 +516,7 @@ def _physical_checks(scenario: Scenario) -> None:
             ]
         if not settings:
             continue
-        model = attack_model(acc, a.kind)
+        model = attack_model(acc, a.attack)
         params = {p: np.array([s[p] for s in settings]) for p in a.params}
         with np.errstate(all="ignore"):
             gap = np.asarray(equilibrium_gap(model, speed, params, strict=False), dtype=float)

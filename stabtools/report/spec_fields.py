@@ -34,7 +34,7 @@ class Key:
     Attributes
     ----------
     name : str
-        The TOML key (may differ from the dataclass field: ``attack`` is ``AttackSpec.kind``).
+        The TOML key (may differ from the dataclass field name).
     kind : str
         How the reader reads it: ``float``, ``int``, ``str``, ``bool``, ``values`` (number, array or range
         table), ``speed`` (a speed [m/s] or ``"ring"``), ``names`` (array of names), ``table``, ``array``,

@@ -266,7 +266,7 @@ def _attacks(data, simulation: SimulationSpec) -> tuple[AttackSpec, ...]:
 
 
 def _attack(t: _Table, index: int, simulation: SimulationSpec) -> AttackSpec:
-    kind = t.read(AttackSpec, "kind")
+    kind = t.read(AttackSpec, "attack")
     params = ATTACK_PARAMS[kind]
     name = t.read(AttackSpec, "name", f"{kind}-{index}")
     if not name:

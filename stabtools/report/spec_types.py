@@ -252,8 +252,9 @@ class AttackSpec:
     ----------
     name : str
         Referenced by ``analyses.*.attacks``.
-    kind : {"type1", "type2", "combined"}
-        TOML key ``attack`` (``class`` before 0.2).
+    attack : {"type1", "type2", "combined"}
+        The attack class (TOML key ``attack``; ``class`` before 0.2).  ``kind`` is a read-only alias of this
+        field, kept for one release (removed in 0.3).
     axes : dict
         Values per attack parameter as given (ranges expanded).
     combine : {"product", "zip"}
@@ -269,8 +270,8 @@ class AttackSpec:
 
     name: str = key(kind="str", default_text='`"<attack>-<index>"`',
                     doc="unique; analyses refer to attacks by name")
-    kind: str = key(
-        kind="str", toml="attack", choices=tuple(ATTACK_PARAMS),
+    attack: str = key(
+        kind="str", choices=tuple(ATTACK_PARAMS),
         doc="`type1` (f + δ·v, eq. 2.7), `type2` (f(s(1+δ1), dv(1+δ2), v), eq. 2.11) or `combined` (both, "
         "Remark 4.1)",
     )
@@ -290,9 +291,14 @@ class AttackSpec:
     description: str = key("", kind="str", doc="shown in the report")
 
     @property
+    def kind(self) -> str:
+        """The attack class: the former name of :attr:`attack` (a read-only alias, removed in 0.3)."""
+        return self.attack
+
+    @property
     def params(self) -> tuple[str, ...]:
         """The attack parameters of this class."""
-        return ATTACK_PARAMS[self.kind]
+        return ATTACK_PARAMS[self.attack]
 
     @property
     def stochastic(self) -> bool:
