@@ -16,10 +16,13 @@ import stabtools.studies.paper_ring as _paper_ring
 import stabtools.studies.trajectories as _trajectories
 import stabtools.studies.ttc as _ttc
 import stabtools.studies.unstated as _unstated
+import stabtools.studies.validation as _validation
 from stabtools.studies.fundamental import *  # noqa: F403
 from stabtools.studies.paper_ring import *  # noqa: F403
 from stabtools.studies.trajectories import *  # noqa: F403
 from stabtools.studies.ttc import *  # noqa: F403
 from stabtools.studies.unstated import *  # noqa: F403
+from stabtools.studies.validation import *  # noqa: F403
 
-__all__ = [*_paper_ring.__all__, *_trajectories.__all__, *_ttc.__all__, *_fundamental.__all__, *_unstated.__all__]
+__all__ = [*_paper_ring.__all__, *_trajectories.__all__, *_ttc.__all__, *_fundamental.__all__, *_unstated.__all__,
+           *_validation.__all__]
