@@ -59,6 +59,7 @@ References
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from collections.abc import Callable, Sequence
 
@@ -71,6 +72,7 @@ from stabtools.sim.energy import VTCPEM, VTCPFM, resolve_energy_model
 from stabtools.sim.engine import _Engine
 from stabtools.sim.initial import (
     InitialCondition,
+    _batch_table,
     _equilibria,
     _per_scenario,
     euler_dt_bound,
@@ -147,6 +149,7 @@ def simulate(
     check_dt: bool = True,
     engine: str = "auto",
     record_dtype: type | str = "float64",
+    record_to: str | os.PathLike | None = None,
     energy: VTCPFM | VTCPEM | str | None = None,
     limits: Limits | None = None,
 ) -> SimulationResult:
@@ -201,6 +204,12 @@ def simulate(
         whose kernel is not compiled yet (numba compiles a kernel once per set of laws, ~30 s, cached on disk).
     record_dtype : {"float64", "float32"}
         dtype of the recorded trajectories (``float32`` halves their memory; the run itself is float64).
+    record_to : str or os.PathLike or None
+        Stream the recorded trajectories to this directory (created if missing) as four ``.npy`` files
+        (``position.npy``, ``speed.npy``, ``gap.npy``, ``acceleration.npy``, each ``(batch, T, m)``) written in
+        chunks of 64 MiB during the run; the result's arrays are then read-only memory maps of those files and
+        the run's memory no longer grows with the number of recorded samples.  Needs ``record_every``.
+        ``None`` (default): the trajectories are kept in memory.
     energy : {None, "vt-cpfm", "vt-cpem"} or VTCPFM or VTCPEM
         Energy model (:mod:`stabtools.sim.energy`; a name takes the default coefficients, a model object
         its own, e.g. ``get_energy_model("vt-cpem", mass=1600.0)``), applied to every vehicle.  Inside the
@@ -251,7 +260,11 @@ def simulate(
         if not accel_bounds[0] < accel_bounds[1] or any(map(math.isnan, accel_bounds)):
             raise ParameterError(f"The 'accel_bounds' parameter must be (a_min, a_max) with a_min < a_max. "
                                  f"Got {accel_bounds!r} instead.")
-    check_simulation(vehicles=rings[0].size, duration=duration, dt=dt, batch=len(rings), record_every=record_every,
+    if record_to is not None and record_every is None:
+        raise ParameterError("The 'record_to' parameter needs 'record_every' (nothing is recorded without it).")
+    # a streamed recording lives on disk: the memory limit counts only the run itself
+    check_simulation(vehicles=rings[0].size, duration=duration, dt=dt, batch=len(rings),
+                     record_every=record_every if record_to is None else None,
                      stats_every=stats_every, limits=limits, command="simulate")
     n_steps = _steps(duration, dt, "duration")
     k_rec = None if record_every is None else _stride(record_every, dt, "record_every")
@@ -274,8 +287,9 @@ def simulate(
 
     need_eq = (check_dt and scheme == "euler") or any(ic.kind == "equilibrium" or ic.speed is None
                                                        for ic in ics)
-    eq = _equilibria(rings, with_beta=check_dt and scheme == "euler") if need_eq else None
-    x0, v0 = initial_state(rings, ics, seed=seed, equilibria=None if eq is None else eq[:2])
+    table = _batch_table(rings)
+    eq = _equilibria(rings, with_beta=check_dt and scheme == "euler", table=table) if need_eq else None
+    x0, v0 = initial_state(rings, ics, seed=seed, equilibria=None if eq is None else eq[:2], table=table)
     dt_bound = np.full(nb, np.nan)
     if check_dt and scheme == "euler":
         modes = ring_modes(eq[2])
@@ -293,12 +307,12 @@ def simulate(
                           f"{lam.imag:+.3g}j grows at {spurious:.3g} 1/s under Euler; need dt <= -2 "
                           f"Re(lambda)/"
                           "|lambda|^2)", StabilityWarning, stacklevel=2)
-    eng = _Engine(rings, schedules, thr, seed)
+    eng = _Engine(rings, schedules, thr, seed, table=table)
     loop, used, note = _choose_engine(eng, engine, work=float(sum(r.size for r in rings)) * n_steps)
     return eng.run(x0, v0, dt=dt, n_steps=n_steps, scheme=scheme, v_max=float(v_max),
                    accel_bounds=accel_bounds, k_rec=k_rec, k_stat=k_stat, warmup=warmup, window=window,
                    dt_bound=dt_bound, record_dtype=record_dtype, loop=loop, engine=used, engine_note=note,
-                   energy=energy_model)
+                   energy=energy_model, record_to=record_to)
 
 
 #: Under ``engine="auto"`` a kernel that is not compiled yet (about 30 s of numba compilation, once per set of

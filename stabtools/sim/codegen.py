@@ -54,7 +54,9 @@ class LawSource:
     Attributes
     ----------
     body : str
-        Statements (indented for the kernel's step loop) evaluating ``a[k]`` for every slot of every group.
+        Unindented statements computing ``acc`` [m/s²] for one vehicle from ``sk``, ``dk``, ``vk`` (its gap,
+        relative speed and speed), dispatched on its group ``g`` (``if g == 0: … else: …``) when the batch has
+        several laws; ``r`` is the vehicle's index inside its group (for ``P`` and ``D``).
     P, C : ndarray
         Per-vehicle constants (flat, ``po`` offsets) and uniform constants (one value each).
     po : ndarray of intp
@@ -81,16 +83,14 @@ class LawSource:
         return hashlib.sha256(self.body.encode()).hexdigest()[:20]
 
 
-def law_source(programs: list[_Program], starts: np.ndarray, states: list[dict], outs: list[np.ndarray],
+def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarray],
                dynamics: list[dict]) -> LawSource:
-    """Print the group programs as scalar loops over their slots ``[starts[g], starts[g+1])``.
+    """Print the group programs as scalar statements for one vehicle, one branch per group.
 
     Parameters
     ----------
     programs : list of _Program
         One compiled law per group (the numpy engine's, unchanged).
-    starts : ndarray of intp
-        First flat slot of each group, and the total as the last entry.
     states : list of dict
         Per group: ``{id(view): name}`` of the state views ``s``, ``dv``, ``v`` the program reads.
     outs : list of ndarray
@@ -111,8 +111,7 @@ def law_source(programs: list[_Program], starts: np.ndarray, states: list[dict],
     c_vals: list[float] = []
     dyn_bufs: list[np.ndarray] = []
     inexact: set[str] = set()
-    lines: list[str] = []
-    ind = " " * 8  # the body of the step loop (`for step in ...:` sits at 4 spaces)
+    lines: list[str] = []  # unindented; the kernel template indents them into its vehicle loop
     for g, prog in enumerate(programs):
         names: dict[int, str] = dict(states[g])
         out = outs[g]
@@ -151,10 +150,11 @@ def law_source(programs: list[_Program], starts: np.ndarray, states: list[dict],
             if func not in _EXACT:
                 inexact.add(getattr(func, "__name__", str(func)))
             body.append(f"{ref(dst)} = {expr}")
-        lines.append(f"{ind}for k in range(gs[{g}], gs[{g + 1}]):")
-        lines.append(f"{ind}    r = k - gs[{g}]")
-        lines.extend(f"{ind}    {b}" for b in body)
-        lines.append(f"{ind}    a[k] = acc")
+        if len(programs) > 1:
+            lines.append(f"{'if' if g == 0 else 'elif'} g == {g}:" if g < len(programs) - 1 else "else:")
+            lines.extend(f"    {b}" for b in body)
+        else:
+            lines.extend(body)
     po = np.cumsum([0] + [p.size for p in p_parts])[:-1].astype(np.intp)
     P = np.concatenate(p_parts) if p_parts else np.zeros(1)
     C = np.array(c_vals if c_vals else [0.0])

@@ -253,10 +253,16 @@ def _is_scalar(ref) -> bool:
     return ref[0] == "c" and np.ndim(ref[1]) == 0
 
 
+@lru_cache(maxsize=1024)
+def _factored(expr: sp.Expr) -> sp.Expr:
+    """``sympy.factor_terms(expr)``, once per law (it costs milliseconds per call)."""
+    return sp.factor_terms(expr)
+
+
 def _compile_law(expr, state, static, dynamic, out) -> _Program:
     """The cheaper (fewer per-step operations) of ``expr`` and ``factor_terms(expr)``; same law."""
     best = None
-    for candidate in dict.fromkeys((expr, sp.factor_terms(expr))):
+    for candidate in dict.fromkeys((expr, _factored(expr))):
         prog = _Program(candidate, state, static, dynamic, out)
         if best is None or len(prog.ops) < len(best.ops):
             best = prog

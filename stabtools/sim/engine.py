@@ -8,7 +8,7 @@ Per element the arithmetic does not depend on the batch, so a batch reproduces r
 one bit for bit.
 
 May import: ``stabtools.core``, ``stabtools.models``, ``stabtools.linear``, and of ``sim``:
-``compiler``, ``energy``, ``results`` (not ``api``, which drives it).
+``compiler``, ``energy``, ``initial`` (the batch's vehicle table), ``results`` (not ``api``, which drives it).
 
 Energy accounting (``simulate(..., energy=...)``): every step ``n`` of the measurement window
 (``n_m0 <= n < n_m1``) adds ``rate(v_n, a_n)·dt`` and ``v_n·dt`` to per-slot sums for every vehicle of a
@@ -25,16 +25,115 @@ import numpy as np
 
 from stabtools.core.errors import ParameterError, SimulationError
 from stabtools.linear.ring import ATTACKED
-from stabtools.models.laws import DV, CarFollowingModel, Param, S, V
+from stabtools.models.laws import DV, Param, S, V
 from stabtools.sim.compiler import _compile_law, _exponent_params, _Program
 from stabtools.sim.energy import EnergyResult
+from stabtools.sim.initial import _batch_table
 from stabtools.sim.results import Collision, SimulationResult, SimulationStats
+
+#: Bytes of the four chunk buffers of a streamed recording (``simulate(..., record_to=...)``).
+STREAM_CHUNK_BYTES = 64 * 2**20
+#: File names of the streamed recording, in the order position, speed, gap, acceleration.
+RECORD_FILES = ("position.npy", "speed.npy", "gap.npy", "acceleration.npy")
+
+
+class _Recorder:
+    """The recorded samples of a run: position, speed, gap, acceleration, each ``(batch, n_rec, m)``.
+
+    In memory (``path=None``): four arrays of all ``n_rec`` samples, memory ``O(batch × m × n_rec)``.  Streamed
+    (``path`` a directory): four ``.npy`` files of that shape (:data:`RECORD_FILES`) filled from chunk buffers
+    of ``K`` samples (:data:`STREAM_CHUNK_BYTES` in all), so memory is ``O(batch × m × K)`` whatever the
+    horizon; the result then holds read-only memory maps of the files.  Sample ``j`` (step ``j·k_rec``) sits in
+    row ``j − j0`` of the buffers.
+    """
+
+    def __init__(self, nb, m, n_rec, k_rec, dtype, path=None):
+        self.nb, self.m, self.n_rec, self.k_rec, self.dtype = nb, m, n_rec, k_rec, np.dtype(dtype)
+        self.j0 = 0
+        self.files = None
+        if k_rec is None:
+            self.K = 0
+            self.bufs = [np.empty((nb, 0, m)) for _ in range(4)]
+            return
+        if path is None:
+            self.K = n_rec
+        else:
+            per_sample = 4 * nb * m * self.dtype.itemsize
+            self.K = max(1, min(n_rec, STREAM_CHUNK_BYTES // per_sample))
+            import os
+            import pathlib
+
+            root = pathlib.Path(path)
+            try:
+                root.mkdir(parents=True, exist_ok=True)
+                self.files = []
+                for name in RECORD_FILES:
+                    mm = np.lib.format.open_memmap(root / name, mode="w+", dtype=self.dtype, shape=(nb, n_rec, m))
+                    offset = mm.offset
+                    del mm
+                    self.files.append((root / name, os.open(root / name, os.O_WRONLY), offset))
+            except OSError as exc:
+                raise ParameterError(f"The 'record_to' parameter names a directory that cannot be written: "
+                                     f"{exc}") from None
+        self.bufs = [np.empty((nb, self.K, m), dtype=self.dtype) for _ in range(4)]
+
+    @property
+    def active(self) -> bool:
+        return self.k_rec is not None
+
+    def bounds(self, n_steps):
+        """Steps at which a streamed chunk buffer is full (the compiled loop flushes there)."""
+        if self.files is None:
+            return []
+        span = self.K * self.k_rec
+        return list(range(span, n_steps + 1, span))
+
+    def buffers(self, step0):
+        """The four chunk buffers (sample ``j`` in row ``j − j0``)."""
+        return self.bufs
+
+    def row(self, j):
+        """Buffer row of sample ``j``, flushing a full buffer first (the numpy loop)."""
+        if j - self.j0 == self.K:
+            self._flush(self.K)
+        return j - self.j0
+
+    def chunk_done(self, step1):
+        """After the steps ``< step1``: flush a full buffer (streamed recording)."""
+        if self.files is None:
+            return
+        filled = min(-(-step1 // self.k_rec), self.n_rec) - self.j0
+        if filled == self.K:
+            self._flush(filled)
+
+    def _flush(self, filled):
+        import os
+
+        isz, m = self.dtype.itemsize, self.m
+        for buf, (_, fd, offset) in zip(self.bufs, self.files, strict=True):
+            for b in range(self.nb):
+                os.pwrite(fd, buf[b, :filled].tobytes(), offset + (b * self.n_rec + self.j0) * m * isz)
+        self.j0 += filled
+
+    def finish(self):
+        """The four recorded arrays (``None`` each when nothing is recorded); closes a streamed recording."""
+        if self.k_rec is None:
+            return [None] * 4
+        if self.files is None:
+            return self.bufs
+        import os
+
+        if self.n_rec > self.j0:
+            self._flush(self.n_rec - self.j0)
+        for _, fd, _ in self.files:
+            os.close(fd)
+        return [np.load(p, mmap_mode="r") for p, _, _ in self.files]
 
 
 class _Engine:
     """Flat, group-sorted layout of the batch and the compiled laws."""
 
-    def __init__(self, rings, schedules, thresholds, seed):
+    def __init__(self, rings, schedules, thresholds, seed, table=None):
         self.rings = rings
         self.nb = nb = len(rings)
         self.m = m = rings[0].size
@@ -43,35 +142,41 @@ class _Engine:
         self.seed = seed
         self.schedules = schedules
         scheduled = {s.param for s in schedules}
-        groups: dict[tuple, list[tuple[int, int]]] = {}
-        gmodel: dict[tuple, CarFollowingModel] = {}
-        info: dict[int, tuple] = {}  # per model object: (law key, exponent params, scheduled params)
-        laws: dict[tuple, tuple] = {}  # per law: the same, computed once
-        for b, ring in enumerate(rings):
-            for i, veh in enumerate(ring.vehicles):
-                mod = veh.model
-                hit = info.get(id(mod))
-                if hit is None:
-                    lkey = (mod.expr, mod.param_names, mod.attack is not None)
-                    hit = laws.get(lkey)
-                    if hit is None:
-                        dyn = tuple(sorted(p for p in scheduled
-                                           if p in mod.param_names and mod.attack is not None))
-                        expo_names = _exponent_params(mod)
-                        if set(dyn) & set(expo_names):
-                            raise ParameterError(f"cannot schedule '{dyn[0]}': it is an exponent of model "
-                                                 f"{mod.name}")
-                        hit = laws[lkey] = ((mod.expr, mod.symbols), expo_names, dyn)
-                    info[id(mod)] = hit
-                law, expo_names, dyn = hit
-                key = (law, tuple(float(veh.params[p]) for p in expo_names), dyn)
-                groups.setdefault(key, []).append((b, i))
-                gmodel.setdefault(key, mod)
+        tb = _batch_table(rings) if table is None else table
+        # group of each vehicle class: (law, exponent-parameter values, scheduled parameters)
+        laws: dict[tuple, tuple] = {}  # per law: (law key, exponent params, scheduled params), computed once
+        gkeys: dict[tuple, int] = {}
+        cls_group = np.empty(len(tb.reps), dtype=np.intp)
+        for k, veh in enumerate(tb.reps):
+            mod = veh.model
+            lkey = (mod.expr, mod.param_names, mod.attack is not None)
+            hit = laws.get(lkey)
+            if hit is None:
+                dyn = tuple(sorted(p for p in scheduled if p in mod.param_names and mod.attack is not None))
+                expo_names = _exponent_params(mod)
+                if set(dyn) & set(expo_names):
+                    raise ParameterError(f"cannot schedule '{dyn[0]}': it is an exponent of model {mod.name}")
+                hit = laws[lkey] = ((mod.expr, mod.symbols), expo_names, dyn)
+            law, expo_names, dyn = hit
+            key = (law, tuple(float(veh.params[p]) for p in expo_names), dyn)
+            cls_group[k] = gkeys.setdefault(key, len(gkeys))
+        keys = list(gkeys)
         for p in scheduled:
-            if not any(p in key[2] for key in groups):
+            if not any(p in key[2] for key in keys):
                 raise ParameterError(f"schedule for '{p}' but no attacked vehicle has that parameter")
-        # flat slot of every (b, i), group by group
-        order = np.concatenate([[b * m + i for b, i in mem] for mem in groups.values()]).astype(np.intp)
+        # groups ordered by their first vehicle (ring by ring), members in (ring, vehicle) order
+        vgroup = cls_group[tb.vclass.ravel()]
+        first = np.full(len(keys), self.n, dtype=np.intp)
+        np.minimum.at(first, vgroup, np.arange(self.n))
+        rank = np.empty(len(keys), dtype=np.intp)
+        rank[np.argsort(first, kind="stable")] = np.arange(len(keys))
+        vrank = rank[vgroup]
+        order = np.argsort(vrank, kind="stable").astype(np.intp)
+        sizes = np.bincount(vrank, minlength=len(keys))
+        gstart = np.concatenate([[0], np.cumsum(sizes)])
+        key_of_rank = [None] * len(keys)
+        for g, key in enumerate(keys):
+            key_of_rank[rank[g]] = key
         inv = np.empty(self.n, dtype=np.intp)
         inv[order] = np.arange(self.n)
         self.order, self.inv = order, inv
@@ -79,13 +184,14 @@ class _Engine:
         self.scen = bb
         lead_bm = bb * m + (ii - 1) % m
         self.lead = inv[lead_bm]
-        self.lengths = lengths = np.array([[veh.length for veh in r.vehicles] for r in rings])
-        ring_len = np.array([r.length for r in rings])
+        self.lengths = lengths = tb.veh_length
+        ring_len = tb.length
         self.offset = -lengths.ravel()[lead_bm] + np.where(ii == 0, ring_len[bb], 0.0)
-        attacked = np.array([[veh.model.attack is not None or veh.label == ATTACKED for veh in r.vehicles]
-                             for r in rings])
+        cls_att = np.array([veh.model.attack is not None or veh.label == ATTACKED for veh in tb.reps], dtype=bool)
+        attacked = cls_att[tb.vclass]
         self.follower = attacked.ravel()[lead_bm]  # leader is attacked
         self.n_followers = np.bincount(bb[self.follower], minlength=nb)
+        self.free = tb.free
         # state buffers (flat)
         n = self.n
         self.x, self.v, self.s, self.dv, self.a = (np.empty(n) for _ in range(5))
@@ -93,15 +199,17 @@ class _Engine:
         self.programs: list[_Program] = []
         self.targets: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray, Param]]] = {
             p: [] for p in scheduled}
-        start = 0
-        for key, mem in groups.items():
-            mod = gmodel[key]
-            stop = start + len(mem)
-            sl = slice(start, stop)
+        vcls = tb.vclass.ravel()
+        for g in range(len(keys)):
+            key = key_of_rank[g]
+            sl = slice(int(gstart[g]), int(gstart[g + 1]))
+            mem_cls = vcls[order[sl]]  # class of each member, in slot order
+            mod = tb.reps[int(mem_cls[0])].model  # the model of the group's first vehicle
+            ucls, which = np.unique(mem_cls, return_inverse=True)
             state = {S: self.s[sl], DV: self.dv[sl], V: self.v[sl]}
             static, dynamic = {}, {}
             for p in mod.params:
-                vals = np.array([rings[b].vehicles[i].params[p.name] for b, i in mem], dtype=float)
+                vals = np.array([tb.reps[c].params[p.name] for c in ucls.tolist()], dtype=float)[which]
                 if p.name in key[2]:
                     buf = vals.copy()
                     dynamic[p.symbol] = buf
@@ -110,7 +218,6 @@ class _Engine:
                     static[p.symbol] = vals
             with np.errstate(all="ignore"):
                 self.programs.append(_compile_law(mod.expr, state, static, dynamic, self.a[sl]))
-            start = stop
 
     # ---------------------------------------------------------------------------------------------
     def _apply_schedules(self, t, step, keys):
@@ -133,16 +240,17 @@ class _Engine:
         return flat[self.inv].reshape(self.nb, self.m)
 
     def run(self, x0, v0, *, dt, n_steps, scheme, v_max, accel_bounds, k_rec, k_stat, warmup, window,
-            dt_bound, record_dtype=np.float64, loop=None, engine="numpy", engine_note="", energy=None):
+            dt_bound, record_dtype=np.float64, loop=None, engine="numpy", engine_note="", energy=None,
+            record_to=None):
         """Run the time loop (``loop(self, st)``; default: the numpy loop) and assemble the result."""
         st = self.prepare(x0, v0, dt=dt, n_steps=n_steps, scheme=scheme, v_max=v_max,
                           accel_bounds=accel_bounds, k_rec=k_rec, k_stat=k_stat, warmup=warmup, window=window,
-                          record_dtype=record_dtype, energy=energy)
+                          record_dtype=record_dtype, energy=energy, record_to=record_to)
         (loop or _numpy_loop)(self, st)
         return self.assemble(st, dt_bound=dt_bound, engine=engine, engine_note=engine_note)
 
     def prepare(self, x0, v0, *, dt, n_steps, scheme, v_max, accel_bounds, k_rec, k_stat, warmup, window,
-                record_dtype=np.float64, energy=None):
+                record_dtype=np.float64, energy=None, record_to=None):
         """Initial state in the flat layout and every output buffer of a run (shared by both engines)."""
         nb, m, n = self.nb, self.m, self.n
         x, v = self.x, self.v
@@ -168,8 +276,8 @@ class _Engine:
         st.n_m0 = max(0, math.ceil(window[0] / dt - 1e-9))
         st.n_m1 = min(n_steps, math.floor(window[1] / dt + 1e-9))
         st.n_rec = 0 if k_rec is None else n_steps // k_rec + 1
-        # recorded samples only: memory O(batch × m × n_rec), never O(steps)
-        st.rec = [np.empty((nb, st.n_rec, m), dtype=record_dtype) for _ in range(4)] if k_rec is not None else None
+        # recorded samples only: memory O(batch × m × n_rec), never O(steps); streamed: O(batch × m × chunk)
+        st.recorder = _Recorder(nb, m, st.n_rec, k_rec, record_dtype, record_to)
         st.n_st = 0 if k_stat is None else n_steps // k_stat + 1
         st.sstd = np.full((nb, st.n_st), np.nan)
         st.samp = np.full((nb, st.n_st), np.nan)
@@ -178,7 +286,7 @@ class _Engine:
         st.death_step = np.full(nb, n_steps + 1)
         st.frozen = np.zeros((3, nb, m))  # x, v, s of each collided scenario at its collision, ring order
         # parking state of a collided scenario (equal gaps, standstill), all scenarios at once
-        free = np.array([r.free_length for r in self.rings]) / m
+        free = self.free / m
         park = np.zeros((nb, m))
         park[:, :-1] = np.cumsum((free[:, None] + self.lengths[:, :-1])[:, ::-1], axis=1)[:, ::-1]
         st.park = park
@@ -228,7 +336,7 @@ class _Engine:
             speed_clamped=st.speed_clamped,
             accel_clamped=st.accel_clamped,
         )
-        rec = st.rec
+        rec = st.recorder.finish() if st.k_rec is not None else None
         times = None if st.k_rec is None else np.arange(st.n_rec) * st.k_rec * dt
         return SimulationResult(
             rings=self.rings, dt=dt, duration=n_steps * dt, n_steps=n_steps, scheme=st.scheme, v_max=st.v_max,
@@ -291,7 +399,7 @@ def _numpy_loop(eng: _Engine, st) -> None:
     dt, n_steps, v_max, k_stat, k_rec = st.dt, st.n_steps, st.v_max, st.k_stat, st.k_rec
     n_warm, n_m0, n_m1 = st.n_warm, st.n_m0, st.n_m1
     hist, hist_f, min_gap, vsum = st.hist, st.hist_f, st.min_gap, st.vsum
-    speed_clamped, accel_clamped, sstd, samp, rec = st.speed_clamped, st.accel_clamped, st.sstd, st.samp, st.rec
+    speed_clamped, accel_clamped, sstd, samp, rec = st.speed_clamped, st.accel_clamped, st.sstd, st.samp, st.recorder
     dead, dead_scen = st.dead, st.dead_scen
     t_sel = np.array(st.t_sel)
     dtv = np.array(dt)  # 0-d arrays: cheaper than Python floats in ufunc calls, same values
@@ -357,13 +465,13 @@ def _numpy_loop(eng: _Engine, st) -> None:
                 sstd[dead_scen, j] = np.nan
                 samp[dead_scen, j] = np.nan
             if k_rec is not None and step % k_rec == 0:
-                j = step // k_rec
-                for arr, src in zip(rec, (x, v, s, a), strict=True):
+                j = rec.row(step // k_rec)
+                for arr, src in zip(rec.bufs, (x, v, s, a), strict=True):
                     arr[:, j] = eng._bm(src)
                 if any_dead:  # frozen scenarios repeat their collision state (vectorised over them)
                     for q in range(3):
-                        rec[q][dead_scen, j] = st.frozen[q][dead_scen]
-                    rec[3][dead_scen, j] = 0.0
+                        rec.bufs[q][dead_scen, j] = st.frozen[q][dead_scen]
+                    rec.bufs[3][dead_scen, j] = 0.0
             if step == n_steps:
                 break
             # energy and fuel of the step [t, t + dt] from the speed and acceleration the update uses

@@ -17,7 +17,7 @@ import numpy as np
 
 from stabtools.core.errors import EquilibriumError, ParameterError
 from stabtools.core.roots import bisect
-from stabtools.linear.equilibrium import equilibrium_gap
+from stabtools.linear.equilibrium import _closed_gap, equilibrium_gap
 from stabtools.linear.linearization import betas
 from stabtools.linear.ring import Ring, ring_jacobian
 
@@ -79,59 +79,112 @@ class InitialCondition:
 
 
 def initial_state(rings: Sequence[Ring], initial: InitialCondition | Sequence[InitialCondition], *,
-                  seed: int = 0, equilibria: tuple[np.ndarray, np.ndarray] | None = None
-                  ) -> tuple[np.ndarray, np.ndarray]:
+                  seed: int = 0, equilibria: tuple[np.ndarray, np.ndarray] | None = None,
+                  table: _BatchTable | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Initial positions [m] and speeds [m/s], each of shape ``(batch, m)``, for ``rings``.
 
     Positions satisfy ``x_{m−1} = 0`` and ``x_{i−1} = x_i + s_i + l_{i−1}``, so every gap ``s_i`` is exact and
-    ``s_0`` closes the ring.
+    ``s_0`` closes the ring (§5.1: the paper's uniform start is ``InitialCondition()``).  Vectorised over the
+    batch: the gap noise is drawn once per distinct ``(seed, gap_noise)``.
+
+    Parameters
+    ----------
+    rings : sequence of Ring
+        The batch (all of ``m`` vehicles).
+    initial : InitialCondition or sequence of InitialCondition
+        One for all rings or one per ring.
+    seed : int
+        Seed of the gap noise of conditions without their own ``seed``.
+    equilibria : (ndarray, ndarray) or None
+        Precomputed :func:`ring_equilibria` ``(speeds (batch,) [m/s], gaps (batch, m) [m])``; computed here when
+        needed and not given.
+    table : _BatchTable or None
+        Precomputed vehicle table of the batch (internal; built when not given).
+
+    Returns
+    -------
+    positions : ndarray (batch, m)
+        Unwrapped positions [m].
+    speeds : ndarray (batch, m)
+        Speeds [m/s].
 
     Raises
     ------
     ParameterError
-        For a ``dip`` larger than the speed, a ``dip_vehicle`` out of range or noise making a gap ``≤ 0``.
+        For a ``dip`` larger than the speed, a ``dip_vehicle`` out of range or noise making a gap ``≤ 0``
+        (the first such ring is named).
     EquilibriumError
         If the equilibrium is needed (``"equilibrium"`` or ``speed=None``) and the ring has none.
     """
     rings = tuple(rings)
     nb, m = len(rings), rings[0].size
     ics = _per_scenario(initial, nb, "initial")
-    need_eq = [ic.kind == "equilibrium" or ic.speed is None for ic in ics]
-    if equilibria is None and any(need_eq):
-        equilibria = ring_equilibria(rings)
-    gaps = np.empty((nb, m))
-    speed = np.empty((nb, m))
-    lengths = np.array([[veh.length for veh in r.vehicles] for r in rings])
-    for b, (ring, ic) in enumerate(zip(rings, ics, strict=True)):
-        if need_eq[b] and not np.isfinite(equilibria[0][b]):
-            raise EquilibriumError(f"scenario {b}: the ring (L = {ring.length:g} m) has no equilibrium; give "
+    tb = _batch_table(rings) if table is None else table
+    first: dict[int, int] = {}
+    uniq: list[InitialCondition] = []
+    idx = np.empty(nb, dtype=np.intp)
+    for b, ic in enumerate(ics):
+        k = first.get(id(ic))
+        if k is None:
+            k = first[id(ic)] = len(uniq)
+            uniq.append(ic)
+        idx[b] = k
+
+    def col(f, dtype=float):
+        return np.array([f(ic) for ic in uniq], dtype=dtype)[idx]
+
+    kind_eq = col(lambda ic: ic.kind == "equilibrium", bool)
+    need_eq = kind_eq | col(lambda ic: ic.speed is None, bool)
+    if equilibria is None and need_eq.any():
+        equilibria = _equilibria(rings, with_beta=False, table=tb)[:2]
+    if equilibria is None:
+        eq_speed, eq_gaps = np.full(nb, np.nan), np.full((nb, m), np.nan)
+    else:
+        eq_speed, eq_gaps = np.asarray(equilibria[0], dtype=float), np.asarray(equilibria[1], dtype=float)
+    given = col(lambda ic: np.nan if ic.speed is None else ic.speed)
+    gaps = np.where(kind_eq[:, None], eq_gaps, (tb.free / m)[:, None])
+    speed = np.repeat(np.where(kind_eq | np.isnan(given), eq_speed, given)[:, None], m, axis=1)
+    # gap noise: one draw per distinct (seed, gap_noise), mean removed
+    noise = col(lambda ic: ic.gap_noise)
+    noisy = np.flatnonzero(noise > 0)
+    if noisy.size:
+        seeds = col(lambda ic: seed if ic.seed is None else ic.seed, object)
+        draws: dict[tuple, np.ndarray] = {}
+        for b in noisy.tolist():
+            key = (seeds[b], noise[b])
+            eps = draws.get(key)
+            if eps is None:
+                eps = np.random.default_rng([seeds[b], 0]).normal(0.0, noise[b], m)
+                eps = draws[key] = eps - eps.mean()
+            gaps[b] += eps
+    dip_vehicle = col(lambda ic: ic.dip_vehicle, np.int64)
+    dip = col(lambda ic: ic.dip)
+    # the checks, in the order they apply to each ring; the first failing ring is reported
+    eq_bad = need_eq & ~np.isfinite(eq_speed)
+    noise_bad = (noise > 0) & np.any(gaps <= 0, axis=1)
+    dv_bad = (dip_vehicle < 0) | (dip_vehicle >= m)
+    safe_dv = np.where(dv_bad, 0, dip_vehicle)
+    dip_speed = speed[np.arange(nb), safe_dv]
+    dip_bad = ~dv_bad & (dip > 0) & (dip > dip_speed)
+    bad = eq_bad | noise_bad | dv_bad | dip_bad
+    if bad.any():
+        b = int(np.argmax(bad))
+        ic = ics[b]
+        if eq_bad[b]:
+            raise EquilibriumError(f"scenario {b}: the ring (L = {rings[b].length:g} m) has no equilibrium; give "
                                    "InitialCondition(kind='uniform', speed=...) explicitly")
-        if ic.kind == "equilibrium":
-            gaps[b] = equilibria[1][b]
-            speed[b] = equilibria[0][b]
-        else:
-            gaps[b] = ring.free_length / m
-            speed[b] = equilibria[0][b] if ic.speed is None else ic.speed
-        if ic.gap_noise > 0:
-            rng = np.random.default_rng([seed if ic.seed is None else ic.seed, 0])
-            eps = rng.normal(0.0, ic.gap_noise, m)
-            gaps[b] += eps - eps.mean()
-            if np.any(gaps[b] <= 0):
-                raise ParameterError(f"The 'gap_noise' parameter of the initial condition makes a gap <= "
-                                     f"0 in "
-                                     f"scenario {b}. Got {ic.gap_noise!r} instead.")
-        if not 0 <= ic.dip_vehicle < m:
+        if noise_bad[b]:
+            raise ParameterError(f"The 'gap_noise' parameter of the initial condition makes a gap <= 0 in "
+                                 f"scenario {b}. Got {ic.gap_noise!r} instead.")
+        if dv_bad[b]:
             raise ParameterError(f"The 'dip_vehicle' parameter of the initial condition must be in [0, "
-                                 f"{m - 1}]. "
-                                 f"Got {ic.dip_vehicle!r} instead.")
-        if ic.dip > 0:
-            if ic.dip > speed[b, ic.dip_vehicle]:
-                raise ParameterError(f"The 'dip' parameter of the initial condition must be <= the "
-                                     f"initial speed "
-                                     f"{speed[b, ic.dip_vehicle]:g} m/s. Got {ic.dip!r} instead.")
-            speed[b, ic.dip_vehicle] -= ic.dip
+                                 f"{m - 1}]. Got {ic.dip_vehicle!r} instead.")
+        raise ParameterError(f"The 'dip' parameter of the initial condition must be <= the initial speed "
+                             f"{dip_speed[b]:g} m/s. Got {ic.dip!r} instead.")
+    dipped = np.flatnonzero(dip > 0)
+    speed[dipped, dip_vehicle[dipped]] -= dip[dipped]
     # x_i = Σ_{j>i} (s_j + l_{j−1}); the residual of the ring closure goes into s_0.
-    step = gaps[:, 1:] + lengths[:, :-1]
+    step = gaps[:, 1:] + tb.veh_length[:, :-1]
     pos = np.zeros((nb, m))
     pos[:, :-1] = np.cumsum(step[:, ::-1], axis=1)[:, ::-1]
     return pos, speed
@@ -159,25 +212,103 @@ def ring_equilibria(rings: Sequence[Ring], *, iterations: int = 80) -> tuple[np.
     return speed, gaps
 
 
-def _equilibria(rings, *, iterations=80, with_beta=True):
-    nb = len(rings)
-    m = rings[0].size
-    classes: dict[tuple, int] = {}
-    reps = []
-    vclass = np.empty((nb, m), dtype=np.intp)
-    by_id: dict[int, int] = {}
+@dataclass
+class _BatchTable:
+    """The vehicles of a batch as arrays: one class per distinct (law, label, parameter values).
+
+    ``vclass[b, i]`` is the class of vehicle ``i`` of ring ``b`` (classes numbered by first appearance in ring
+    order, ring by ring), ``reps[k]`` a vehicle of class ``k``; ``length`` and ``free`` are each ring's ``L``
+    and ``L − Σ l_i`` [m], ``veh_length`` the vehicle lengths ``(batch, m)`` [m].  Built with one pass over the
+    vehicles of each *distinct* ring object (a batch that repeats a ring costs one ring).
+    """
+
+    vclass: np.ndarray
+    reps: list
+    length: np.ndarray
+    free: np.ndarray
+    veh_length: np.ndarray
+
+
+def _batch_table(rings) -> _BatchTable:
+    nb, m = len(rings), rings[0].size
+    by_ring: dict[int, int] = {}
+    rows, length, free = [], np.empty(nb), np.empty(nb)
+    which = np.empty(nb, dtype=np.intp)
+    by_veh: dict[int, int] = {}
+    by_model: dict[int, tuple] = {}
+    by_key: dict[tuple, int] = {}
+    reps: list = []
     for b, ring in enumerate(rings):
-        for i, veh in enumerate(ring.vehicles):
-            k = by_id.get(id(veh))
-            if k is None:
-                mod = veh.model  # content key (hashing the model dataclass itself is slow)
-                key = (mod.expr, mod.max_speed_param, mod.length, tuple(sorted(veh.params.items())))
-                k = classes.get(key)
+        u = by_ring.get(id(ring))
+        if u is None:
+            u = by_ring[id(ring)] = len(rows)
+            ids = []
+            for veh in ring.vehicles:
+                k = by_veh.get(id(veh))
                 if k is None:
-                    k = classes[key] = len(reps)
-                    reps.append(veh)
-                by_id[id(veh)] = k
-            vclass[b, i] = k
+                    mod = veh.model
+                    mkey = by_model.get(id(mod))
+                    if mkey is None:  # content, not identity: rings built one by one share classes
+                        mkey = by_model[id(mod)] = (mod.expr, mod.param_names, mod.max_speed_param, mod.length,
+                                                    mod.attack is not None)
+                    key = (mkey, veh.label, tuple(sorted(veh.params.items())))
+                    k = by_key.get(key)
+                    if k is None:
+                        k = by_key[key] = len(reps)
+                        reps.append(veh)
+                    by_veh[id(veh)] = k
+                ids.append(k)
+            rows.append((ids, ring.length, ring.free_length))
+        which[b] = u
+    table = np.array([r[0] for r in rows], dtype=np.intp).reshape(len(rows), m)
+    ulen = np.array([r[1] for r in rows], dtype=float)
+    ufree = np.array([r[2] for r in rows], dtype=float)
+    length[:], free[:] = ulen[which], ufree[which]
+    vclass = table[which]
+    cls_len = np.array([veh.length for veh in reps], dtype=float)
+    return _BatchTable(vclass, reps, length, free, cls_len[vclass])
+
+
+def _gap_function(veh):
+    """``v -> s_e(v)`` [m] of one vehicle class (NaN where none): :func:`equilibrium_gap` with ``strict=False``,
+    its parameters resolved once (the closed form, when the law has one, evaluated directly)."""
+    model = veh.model
+    cf = _closed_gap(model)
+    if cf.func is None:
+        return lambda speed: equilibrium_gap(model, speed, veh.params, strict=False)
+    values = model.resolve(veh.params)
+    args = tuple(values[n] for n in model.param_names)
+    vmax = np.inf if model.max_speed_param is None else float(values[model.max_speed_param])
+
+    def gap(speed):  # the operations of equilibrium_gap (closed-form branch), same order
+        v = np.asarray(speed, dtype=float)
+        s = np.asarray(cf.func(v, *args), dtype=float)
+        if s.shape != v.shape:
+            s = s * np.ones(np.broadcast(v, *args).shape)
+        s = np.where(np.isfinite(s) & (s > 0), s, np.nan)
+        return np.where(~np.isfinite(v) | (v < 0) | (v >= vmax), np.nan, s)
+
+    return gap
+
+
+def _equilibria(rings, *, iterations=80, with_beta=True, table: _BatchTable | None = None):
+    """Ring equilibria of a batch: speeds ``(batch,)`` [m/s], gaps ``(batch, m)`` [m] and, with ``with_beta``,
+    the per-vehicle linearisations ``(batch, m, 3)`` (NaN for rings without an equilibrium).
+
+    Rings with the same vehicle classes in the same order and the same free length are solved once (a ring's
+    result never depends on the batch, so this changes no value)."""
+    tb = _batch_table(rings) if table is None else table
+    nb, m = tb.vclass.shape
+    key = np.concatenate([tb.vclass, tb.free.view(np.int64)[:, None]], axis=1)
+    ukey, first, where = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    where = where.reshape(-1)
+    vclass, target = tb.vclass[first], tb.free[first]
+    speed, gaps, beta = _equilibria_unique(tb.reps, vclass, target, iterations, with_beta)
+    return speed[where], gaps[where], None if beta is None else beta[where]
+
+
+def _equilibria_unique(reps, vclass, target, iterations, with_beta):
+    nb, m = vclass.shape
     nk = len(reps)
     counts = np.zeros((nb, nk))
     np.add.at(counts, (np.repeat(np.arange(nb), m), vclass.ravel()), 1.0)
@@ -186,12 +317,13 @@ def _equilibria(rings, *, iterations=80, with_beta=True):
         if veh.model.max_speed_param is not None:
             vm = float(veh.params[veh.model.max_speed_param])
             cap = np.where(counts[:, k] > 0, np.minimum(cap, vm), cap)
-    target = np.array([r.free_length for r in rings])
+    present = np.flatnonzero(counts.any(axis=0))  # classes of the solved rings
+    gap_fns = {int(k): _gap_function(reps[k]) for k in present}
 
     def class_gaps(speed):
-        out = np.empty((nb, nk))
-        for k, veh in enumerate(reps):
-            out[:, k] = equilibrium_gap(veh.model, speed, veh.params, strict=False)
+        out = np.full((nb, nk), np.nan)
+        for k, fn in gap_fns.items():
+            out[:, k] = fn(speed)
         return out
 
     def total(speed):
@@ -201,19 +333,21 @@ def _equilibria(rings, *, iterations=80, with_beta=True):
 
     lo = np.zeros(nb)
     hi = cap * (1 - 1e-12)
-    ok = (total(lo) <= target) & (total(hi) >= target)
-    # all `iterations` halvings (atol = rtol = 0), brackets checked above (the `ok` mask)
-    root = bisect(lambda speed: total(speed) - target, lo, hi, steps=iterations, atol=0.0, rtol=0.0,
-                  check_bracket=False)
-    speed = np.where(ok, root, np.nan)
-    safe = np.where(ok, speed, 0.0)
-    g = class_gaps(safe)
+    with np.errstate(all="ignore"):
+        ok = (total(lo) <= target) & (total(hi) >= target)
+        # all `iterations` halvings (atol = rtol = 0), brackets checked above (the `ok` mask)
+        root = bisect(lambda speed: total(speed) - target, lo, hi, steps=iterations, atol=0.0, rtol=0.0,
+                      check_bracket=False)
+        speed = np.where(ok, root, np.nan)
+        safe = np.where(ok, speed, 0.0)
+        g = class_gaps(safe)
     gaps = np.take_along_axis(g, vclass, axis=1)
     gaps[~ok] = np.nan
     beta = None
     if with_beta:
         bk = np.empty((nb, nk, 3))
-        for k, veh in enumerate(reps):
+        for k in gap_fns:
+            veh = reps[k]
             with np.errstate(all="ignore"):
                 bk[:, k] = betas(veh.model, np.where(np.isnan(g[:, k]), 1.0, g[:, k]), safe, veh.params)
         beta = bk[np.arange(nb)[:, None], vclass]

@@ -34,6 +34,7 @@ import os
 import pathlib
 import sys
 import tempfile
+import textwrap
 
 import numpy as np
 
@@ -44,7 +45,7 @@ from stabtools.sim.schedules import CallableSchedule
 
 __all__ = ["cache_dir", "numba_available", "kernel_for", "kernel_is_compiled", "numba_loop", "KernelUnavailable"]
 
-_TEMPLATE_VERSION = "3"
+_TEMPLATE_VERSION = "4"
 
 
 class KernelUnavailable(Exception):
@@ -165,182 +166,188 @@ def _rate_cpem(v, a, c):
 
 
 @njit(**_OPTS)
+def _note(err, errval, kind, sl, value):
+    # keep the error the numpy engine raises first: lowest phase (gap < acceleration < speed), then lowest flat slot
+    if err[0] == 0 or kind < err[0] or (kind == err[0] and sl < err[2]):
+        err[0] = kind
+        err[2] = sl
+        errval[0] = value
+
+
+@njit(**_OPTS)
+def _finite(x):
+    return x == x and x != np.inf and x != -np.inf
+
+
+@njit(**_OPTS)
 def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_warm, n_m0, n_m1, k_stat, k_rec,
-        nb, m, x, v, s, dv, a, tmp2, lead, offset, scen, inv, follower, thr, hist, hist_f, min_gap, vsum,
-        speed_clamped, accel_clamped, sstd, samp, rec_x, rec_v, rec_s, rec_a, dead, dead_scen, death_step,
-        frozen, park, gs, P, po, C, D, do, flags, err, row, row2, e_kind, ec, e_total, e_dist):
-    n = x.shape[0]
+        j0, nb, m, X, V, off, grp, loc, fol, slot, thr, hist, hist_f, min_gap, vsum, speed_clamped, accel_clamped,
+        sstd, samp, rec_x, rec_v, rec_s, rec_a, dead_scen, death_step, frozen, park, P, po, C, D, do, err, errval,
+        s, a, row2, e_kind, ec, e_total, e_dist):
+    # Layout: ring order, ring b's vehicles contiguous at [b*m, (b+1)*m) of X, V, off, grp, loc, fol, slot,
+    # min_gap, vsum, e_total, e_dist; s, a, row2 are per-ring scratch (m).  Rings are independent, so each ring
+    # runs its whole step (gaps, collision, statistics, law, clamps, outputs, update) before the next: per
+    # element the floating-point operations and their order are the numpy engine's.
     n_thr = thr.shape[0]
     half = 0.5 * dt
-    any_dead = flags[0] != 0
+    # a frozen scenario's acceleration is 0; the numpy engine clamps (and counts) it when 0 is out of bounds
+    ab_dead = has_ab and not (0.0 >= a_lo and 0.0 <= a_hi)
     for step in range(step0, step1):
-        # gaps s_i = x_{i-1} - x_i - l_{i-1} (+ L for vehicle 0)
-        bad_gap = False
-        hit = False
-        for k in range(n):
-            g = (x[lead[k]] - x[k]) + offset[k]
-            s[k] = g
-            if g != g:
-                bad_gap = True
-            elif not g > 0.0:
-                hit = True
-        if bad_gap:
-            err[0] = 1
-            err[1] = step
-            return
-        if hit:
-            for b in range(nb):
-                if dead_scen[b]:
-                    continue
-                crash = False
-                for i in range(m):
-                    if not s[inv[b * m + i]] > 0.0:
-                        crash = True
-                        break
-                if not crash:
-                    continue
-                for i in range(m):
-                    q = inv[b * m + i]
-                    frozen[0, b, i] = x[q]
-                    frozen[1, b, i] = v[q]
-                    frozen[2, b, i] = s[q]
-                    dead[q] = True
-                    x[q] = park[b, i]
-                    v[q] = 0.0
-                death_step[b] = step
-                dead_scen[b] = True
-            any_dead = True
-            flags[0] = 1
-            for k in range(n):
-                s[k] = (x[lead[k]] - x[k]) + offset[k]
         warm = step >= n_warm
         in_win = n_m0 <= step and step <= n_m1
-        for k in range(n):
-            if s[k] < min_gap[k]:
-                min_gap[k] = s[k]
-            d = v[lead[k]] - v[k]
-            dv[k] = d
-            if warm and d * t_sel + s[k] < 0.0:
-                ttc = s[k] / -d
-                j = 0
-                while j < n_thr and thr[j] <= ttc:
-                    j += 1
-                if j < n_thr:
-                    hist[scen[k], j] += 1
-                    if follower[k]:
-                        hist_f[scen[k], j] += 1
-            if in_win:
-                vsum[k] = vsum[k] + v[k]
-        # accelerations: the laws, generated from their sympy expressions
-{LAWS}
-        if any_dead:
-            for k in range(n):
-                if dead[k]:
-                    a[k] = 0.0
-        if has_ab:
-            out = False
-            nonfin = False
-            for k in range(n):
-                ak = a[k]
-                if not (ak >= a_lo and ak <= a_hi):
-                    out = True
-                    if ak != ak or ak == np.inf or ak == -np.inf:
-                        nonfin = True
-            if nonfin:
-                err[0] = 2
-                err[1] = step
-                return
-            if out:
-                for k in range(n):
-                    if a[k] < a_lo:
-                        accel_clamped[scen[k]] += 1
-                        a[k] = a_lo
-                    elif a[k] > a_hi:
-                        accel_clamped[scen[k]] += 1
-                        a[k] = a_hi
-        # decimated statistics (numpy's mean: pairwise sum / m) and recording
-        if k_stat > 0 and step % k_stat == 0:
-            js = step // k_stat
-            for b in range(nb):
-                if dead_scen[b]:
+        do_stat = k_stat > 0 and step % k_stat == 0
+        do_rec = k_rec > 0 and step % k_rec == 0
+        js = step // k_stat if do_stat else 0
+        jr = step // k_rec - j0 if do_rec else 0
+        last = step == n_steps
+        do_e = e_kind > 0 and in_win and step < n_m1
+        for b in range(nb):
+            base = b * m
+            if not dead_scen[b]:
+                # gaps s_i = x_{i-1} - x_i - l_{i-1} (+ L for vehicle 0)
+                g0 = (X[base + m - 1] - X[base]) + off[base]
+                s[0] = g0
+                hit = not g0 > 0.0
+                for i in range(1, m):
+                    gi = (X[base + i - 1] - X[base + i]) + off[base + i]
+                    s[i] = gi
+                    hit = hit | (not gi > 0.0)
+                if hit:
+                    nan = False
+                    for i in range(m):
+                        if s[i] != s[i]:
+                            nan = True
+                    if nan:
+                        for i in range(m):
+                            if not _finite(s[i]):
+                                _note(err, errval, 1, slot[base + i], s[i])
+                        continue
+                    # collision: freeze the scenario and park it (equal gaps, standstill)
+                    for i in range(m):
+                        frozen[0, b, i] = X[base + i]
+                        frozen[1, b, i] = V[base + i]
+                        frozen[2, b, i] = s[i]
+                        X[base + i] = park[b, i]
+                        V[base + i] = 0.0
+                    death_step[b] = step
+                    dead_scen[b] = True
+            if dead_scen[b]:
+                if ab_dead:
+                    accel_clamped[b] += m
+                if do_stat:
                     sstd[b, js] = np.nan
                     samp[b, js] = np.nan
-                    continue
-                for i in range(m):
-                    row[i] = v[inv[b * m + i]]
-                mean = (0.0 + _pairwise(row, 0, m)) / m
-                amax = 0.0
-                for i in range(m):
-                    dev = row[i] - mean
-                    row2[i] = dev * dev
-                    if abs(dev) > amax:
-                        amax = abs(dev)
-                sstd[b, js] = math.sqrt((0.0 + _pairwise(row2, 0, m)) / m)
-                samp[b, js] = amax
-        if k_rec > 0 and step % k_rec == 0:
-            jr = step // k_rec
-            for b in range(nb):
-                if dead_scen[b]:
+                if do_rec:
                     for i in range(m):
                         rec_x[b, jr, i] = frozen[0, b, i]
                         rec_v[b, jr, i] = frozen[1, b, i]
                         rec_s[b, jr, i] = frozen[2, b, i]
                         rec_a[b, jr, i] = 0.0
-                else:
-                    for i in range(m):
-                        q = inv[b * m + i]
-                        rec_x[b, jr, i] = x[q]
-                        rec_v[b, jr, i] = v[q]
-                        rec_s[b, jr, i] = s[q]
-                        rec_a[b, jr, i] = a[q]
-        if step == n_steps:
-            break
-        # energy and fuel of the step from the speed and acceleration the update uses (measurement window)
-        if e_kind > 0 and in_win and step < n_m1:
-            for k in range(n):
-                if any_dead and dead[k]:
+                continue
+            # per vehicle: min gap, relative speed, TTC histogram, window speed sum and the law
+            vlead = V[base + m - 1]
+            for i in range(m):
+                q = base + i
+                sk = s[i]
+                vk = V[q]
+                dk = vlead - vk
+                vlead = vk
+                if sk < min_gap[q]:
+                    min_gap[q] = sk
+                if warm and dk * t_sel + sk < 0.0:
+                    ttc = sk / -dk
+                    j = 0
+                    while j < n_thr and thr[j] <= ttc:
+                        j += 1
+                    if j < n_thr:
+                        hist[b, j] += 1
+                        if fol[q]:
+                            hist_f[b, j] += 1
+                if in_win:
+                    vsum[q] = vsum[q] + vk
+                g = grp[q]
+                r = loc[q]
+                # the laws, generated from their sympy expressions
+{LAWS}
+                a[i] = acc
+            if has_ab:
+                bad = False
+                for i in range(m):
+                    ak = a[i]
+                    if ak < a_lo:
+                        if ak == -np.inf:
+                            _note(err, errval, 2, slot[base + i], ak)
+                            bad = True
+                        accel_clamped[b] += 1
+                        a[i] = a_lo
+                    elif ak > a_hi:
+                        if ak == np.inf:
+                            _note(err, errval, 2, slot[base + i], ak)
+                            bad = True
+                        accel_clamped[b] += 1
+                        a[i] = a_hi
+                    elif ak != ak:
+                        _note(err, errval, 2, slot[base + i], ak)
+                        bad = True
+                if bad:
                     continue
-                vk = v[k]
-                if e_kind == 1:
-                    r = _rate_cpfm(vk, a[k], ec)
+            # decimated statistics (numpy's mean: pairwise sum / m) and recording
+            if do_stat:
+                mean = (0.0 + _pairwise(V, base, m)) / m
+                amax = 0.0
+                for i in range(m):
+                    dev = V[base + i] - mean
+                    row2[i] = dev * dev
+                    if abs(dev) > amax:
+                        amax = abs(dev)
+                sstd[b, js] = math.sqrt((0.0 + _pairwise(row2, 0, m)) / m)
+                samp[b, js] = amax
+            if do_rec:
+                for i in range(m):
+                    rec_x[b, jr, i] = X[base + i]
+                    rec_v[b, jr, i] = V[base + i]
+                    rec_s[b, jr, i] = s[i]
+                    rec_a[b, jr, i] = a[i]
+            if last:
+                continue
+            # energy and fuel of the step from the speed and acceleration the update uses (measurement window)
+            if do_e:
+                for i in range(m):
+                    q = base + i
+                    vk = V[q]
+                    if e_kind == 1:
+                        rt = _rate_cpfm(vk, a[i], ec)
+                    else:
+                        rt = _rate_cpem(vk, a[i], ec)
+                    e_total[q] = e_total[q] + rt * dt
+                    e_dist[q] = e_dist[q] + vk * dt
+            # update: x += v dt, v = clip(v + a dt) (Euler) or v_new = clip(a dt + v), x += (v + v_new) dt/2
+            for i in range(m):
+                q = base + i
+                vk = V[q]
+                if euler:
+                    X[q] = X[q] + vk * dt
+                    w = vk + a[i] * dt
                 else:
-                    r = _rate_cpem(vk, a[k], ec)
-                e_total[k] = e_total[k] + r * dt
-                e_dist[k] = e_dist[k] + vk * dt
-        # update (frozen scenarios do not move: their dt is 0)
-        out = False
-        nonfin = False
-        for k in range(n):
-            dtk = 0.0 if (any_dead and dead[k]) else dt
-            if euler:
-                x[k] = x[k] + v[k] * dtk
-                w = v[k] + a[k] * dtk
-                v[k] = w
-            else:
-                w = a[k] * dtk + v[k]
-                tmp2[k] = w
-            if not (w >= 0.0 and w <= v_max):
-                out = True
-                if w != w or w == np.inf or w == -np.inf:
-                    nonfin = True
-        if nonfin:
-            err[0] = 3
+                    w = a[i] * dt + vk
+                if w < 0.0:
+                    if w == -np.inf:
+                        _note(err, errval, 3, slot[q], w)
+                    speed_clamped[b] += 1
+                    w = 0.0
+                elif w > v_max:
+                    if w == np.inf:
+                        _note(err, errval, 3, slot[q], w)
+                    speed_clamped[b] += 1
+                    w = v_max
+                elif w != w:
+                    _note(err, errval, 3, slot[q], w)
+                if not euler:
+                    X[q] = X[q] + (vk + w) * half
+                V[q] = w
+        if err[0] != 0:
             err[1] = step
             return
-        newv = v if euler else tmp2
-        if out:
-            for k in range(n):
-                if newv[k] < 0.0:
-                    speed_clamped[scen[k]] += 1
-                    newv[k] = 0.0
-                elif newv[k] > v_max:
-                    speed_clamped[scen[k]] += 1
-                    newv[k] = v_max
-        if not euler:
-            for k in range(n):
-                hk = 0.0 if (any_dead and dead[k]) else half
-                x[k] = x[k] + (v[k] + tmp2[k]) * hk
-                v[k] = tmp2[k]
 '''
 
 
@@ -377,7 +384,7 @@ def _kernel_text(laws: LawSource) -> tuple[str, str]:
     import hashlib
 
     text = (_HEADER.replace("{version}", _TEMPLATE_VERSION).replace("{PAIRWISE_LEVELS}", _levels())
-            .replace("{DEPTH}", str(_DEPTH)).replace("{LAWS}", laws.body.rstrip("\n")))
+            .replace("{DEPTH}", str(_DEPTH)).replace("{LAWS}", textwrap.indent(laws.body.rstrip("\n"), " " * 16)))
     return text, hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -440,87 +447,116 @@ def kernel_for(laws: LawSource):
 
 
 def prepare_laws(eng) -> LawSource:
-    """The generated law loops of an engine's groups (raises :class:`KernelUnavailable` if unsupported)."""
+    """The generated law statements of an engine's groups.
+
+    Parameters
+    ----------
+    eng : stabtools.sim.engine._Engine
+        The engine (its compiled law programs and schedules).
+
+    Returns
+    -------
+    LawSource
+
+    Raises
+    ------
+    KernelUnavailable
+        If a schedule is a Python callable or a law has an operation without a scalar form.
+    """
     if any(isinstance(sc, CallableSchedule) for sc in eng.schedules):
         raise KernelUnavailable("a CallableSchedule (a Python function of t) is evaluated by the numpy engine")
-    starts = [0]
     states, outs, dynamics = [], [], []
     for prog in eng.programs:
-        starts.append(starts[-1] + prog.n)
-        names = {}
-        for sym, view in prog.state.items():
-            names[id(view)] = {"s": "s[k]", "dv": "dv[k]", "v": "v[k]"}[str(sym)]
-        states.append(names)
+        states.append({id(view): {"s": "sk", "dv": "dk", "v": "vk"}[str(sym)] for sym, view in prog.state.items()})
         outs.append(prog.out)
         dynamics.append(prog.dynamic)
     try:
-        return law_source(eng.programs, np.array(starts, dtype=np.intp), states, outs, dynamics)
+        return law_source(eng.programs, states, outs, dynamics)
     except UnsupportedLaw as exc:
         raise KernelUnavailable(f"the law cannot be compiled: {exc}") from None
+
+
+def _schedule_bounds(eng, n_steps: int, dt: float) -> list[int]:
+    """Steps where a schedule value changes (the numpy engine applies them at the same steps)."""
+    bounds = []
+    if eng.schedules:
+        prev = None
+        for step in range(1, n_steps + 1):
+            key = tuple(sc._key(step * dt, step) for sc in eng.schedules)
+            if prev is not None and key != prev:
+                bounds.append(step)
+            prev = key
+    return bounds
 
 
 def numba_loop(laws: LawSource):
     """A ``loop(engine, st)`` for :meth:`_Engine.run` that runs the compiled kernel.
 
+    The kernel works in ring order (each ring's vehicles contiguous, the batch outer); the engine's flat,
+    group-sorted state and per-slot accumulators are converted before the run and written back after it, so
+    :meth:`_Engine.assemble` sees exactly what the numpy loop leaves.
+
     Parameters
     ----------
     laws : LawSource
-        The engine's generated law loops (:func:`prepare_laws`).
+        The engine's generated law statements (:func:`prepare_laws`).
 
     Returns
     -------
     callable
+        ``loop(eng, st)``.
     """
     run = kernel_for(laws)
 
     def loop(eng, st) -> None:
         nb, m = eng.nb, eng.m
         n_steps, dt = st.n_steps, st.dt
-        starts = np.array([0] + np.cumsum([p.n for p in eng.programs]).tolist(), dtype=np.intp)
+        inv = eng.inv  # ring order -> flat slot
+        starts = np.cumsum([0] + [p.n for p in eng.programs])
+        grp = (np.searchsorted(starts, inv, side="right") - 1).astype(np.intp)
+        loc = (inv - starts[grp]).astype(np.intp)
+        X, V = eng.x[inv], eng.v[inv]
+        off, fol = eng.offset[inv], eng.follower[inv]
+        min_gap, vsum = st.min_gap[inv], st.vsum[inv]
         dyn = laws.dynamic
         do = np.cumsum([0] + [b.size for b in dyn])[:-1].astype(np.intp) if dyn else np.zeros(1, np.intp)
         D = np.zeros(max(1, sum(b.size for b in dyn)))
-        # chunks: the steps where a schedule value changes (the numpy engine applies them at the same steps)
-        bounds = [0]
-        if eng.schedules:
-            prev = None
-            for step in range(1, n_steps + 1):
-                key = tuple(sc._key(step * dt, step) for sc in eng.schedules)
-                if prev is not None and key != prev:
-                    bounds.append(step)
-                prev = key
-        bounds.append(n_steps + 1)
-        if st.rec is None:
-            rec = [np.empty((nb, 0, m)) for _ in range(4)]
-        else:
-            rec = st.rec
+        rec = st.recorder
+        bounds = sorted({0, n_steps + 1, *_schedule_bounds(eng, n_steps, dt), *rec.bounds(n_steps)})
         a_lo, a_hi = st.accel_bounds if st.accel_bounds is not None else (0.0, 0.0)
-        flags = np.zeros(1, np.int64)
-        err = np.zeros(2, np.int64)
-        row, row2 = np.empty(m), np.empty(m)
+        err = np.zeros(3, np.int64)
+        errval = np.zeros(1)
+        s, a, row2 = np.empty(m), np.empty(m), np.empty(m)
         keys = [None] * len(eng.schedules)
         if st.energy is None:
             e_kind, ec, e_total, e_dist = 0, np.zeros(1), np.zeros(1), np.zeros(1)
         else:
             e_kind, ec = _kernel_coefficients(st.energy)
-            e_total, e_dist = st.e_total, st.e_dist
+            e_total, e_dist = st.e_total[inv], st.e_dist[inv]
         for c0, c1 in zip(bounds[:-1], bounds[1:], strict=True):
             if eng.schedules:
                 eng._apply_schedules(c0 * dt, c0, keys)  # the numpy engine's code: same values, same checks
                 for j, b in enumerate(dyn):
                     D[do[j]:do[j] + b.size] = b
+            bx, bv, bs, ba = rec.buffers(c0)
             run(c0, c1, n_steps, dt, st.v_max, st.scheme == "euler", float(a_lo), float(a_hi),
                 st.accel_bounds is not None, st.t_sel, st.n_warm, st.n_m0, st.n_m1, st.k_stat or 0,
-                st.k_rec or 0, nb, m, eng.x, eng.v, eng.s, eng.dv, eng.a, eng.tmp2, eng.lead, eng.offset, eng.scen,
-                eng.inv, eng.follower, eng.thresholds, st.hist, st.hist_f, st.min_gap, st.vsum, st.speed_clamped,
-                st.accel_clamped, st.sstd, st.samp, rec[0], rec[1], rec[2], rec[3], st.dead, st.dead_scen,
-                st.death_step, st.frozen, st.park, starts, laws.P, laws.po, laws.C, D, do, flags, err, row, row2,
-                e_kind, ec, e_total, e_dist)
+                st.k_rec or 0, rec.j0, nb, m, X, V, off, grp, loc, fol, inv, eng.thresholds, st.hist, st.hist_f,
+                min_gap, vsum, st.speed_clamped, st.accel_clamped, st.sstd, st.samp, bx, bv, bs, ba,
+                st.dead_scen, st.death_step, st.frozen, st.park, laws.P, laws.po, laws.C, D, do, err, errval,
+                s, a, row2, e_kind, ec, e_total, e_dist)
             if err[0]:
                 step = int(err[1])
-                what, arr = {1: ("gap", eng.s), 2: ("acceleration", eng.a),
-                             3: ("speed", eng.v if st.scheme == "euler" else eng.tmp2)}[int(err[0])]
+                what = {1: "gap", 2: "acceleration", 3: "speed"}[int(err[0])]
+                arr = np.zeros(eng.n)
+                arr[int(err[2])] = errval[0]
                 eng._nonfinite(arr, what, step, step * dt)
                 raise SimulationError(f"non-finite {what} at step {step}")  # pragma: no cover
+            rec.chunk_done(c1)
+        eng.x[inv], eng.v[inv] = X, V
+        st.min_gap[inv], st.vsum[inv] = min_gap, vsum
+        st.dead[inv] = np.repeat(st.dead_scen, m)
+        if st.energy is not None:
+            st.e_total[inv], st.e_dist[inv] = e_total, e_dist
 
     return loop
