@@ -97,3 +97,18 @@ def test_console_script_exit_code_and_no_traceback():
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.strip() == "stabtools: error: unknown model 'nope'; choose from fvdm, idm, ovm, ovrv"
+
+
+def test_analyze_loads_only_what_it_uses():
+    # Startup (issue 14 item 3): `stabtools analyze` needs sympy and numpy, not the plotting, control or
+    # optimisation stacks, nor numpy's lazily loaded f2py/testing (sympy's "numpy" lambdify namespace would run
+    # `from numpy import *` and load them: ~0.2 s of every process start).
+    code = ("import contextlib, io, json, sys\nfrom stabtools.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+            "    code = main(['analyze', '--model', 'ovrv', '--json'])\n"
+            "heavy = ('numpy.f2py', 'numpy.testing', 'matplotlib', 'control', 'casadi', 'scipy', 'numba')\n"
+            "print(json.dumps([code, json.loads(out.getvalue())['lambda2'], [m for m in heavy if m in sys.modules]]))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    code, lambda2, loaded = json.loads(proc.stdout)
+    # λ2 of OVRV at Table 1 parameters, v = 15 m/s: eq. 3.17 gives 19/25 (as in the first test)
+    assert code == 0 and lambda2 == pytest.approx(0.76) and loaded == []
