@@ -396,3 +396,96 @@ def test_steep_rdc_edge_is_reached_even_when_ipopt_stalls():
     res = worst_attack(ovrv(), "type1", 13.9, {"delta": (-0.5, 1.0)}, rdc_margin=1e-3)
     assert res.success and res.status in ("optimal", "acceptable")
     assert res.delta["delta"] == pytest.approx(0.125 - 1e-3, abs=1e-8)
+
+
+@pytest.fixture
+def one_iteration(monkeypatch):
+    """IPOPT limited to one iteration: no problem here converges (tol 1e-12), so every solve really fails.
+
+    The cached casadi problems are rebuilt with the option and dropped again afterwards.
+    """
+    monkeypatch.setitem(wc._IPOPT, "ipopt.max_iter", 1)
+    for cached in (wc._single_problem, wc._ring_problem):
+        cached.cache_clear()
+    yield
+    monkeypatch.undo()
+    for cached in (wc._single_problem, wc._ring_problem):
+        cached.cache_clear()
+
+
+def test_non_converged_solves_are_flagged_unverified(one_iteration):
+    from stabtools.regions.worstcase import UNVERIFIED, status_text
+
+    with pytest.warns(ConvergenceWarning, match="Maximum_Iterations_Exceeded"):
+        worst = worst_attack(ovrv(), "type1", 15.0, {"delta": (-0.1, 0.1)})
+    assert (worst.status, worst.success, worst.verified) == ("failed", False, False)
+    assert worst.solver_status == "Maximum_Iterations_Exceeded" and UNVERIFIED in worst.message
+    assert status_text(worst.status) == "failed (unverified)" and status_text("optimal") == "optimal"
+    d = json.loads(worst.to_json())
+    assert d["status"] == "failed" and d["value"] is None and d["delta"] == {}
+    with pytest.warns(ConvergenceWarning):
+        stealth = stealthiest_attack(ovrv(), "type1", 15.0, {"delta": (-0.5, 0.5)}, target=1.0)
+    assert not stealth.verified and UNVERIFIED in stealth.message
+    with pytest.warns(ConvergenceWarning, match="unverified"):
+        tr = trace_boundary(ovrv(), "type2", 15.0, {"delta1": (-0.3, 0.8), "delta2": (-0.7, 0.8)}, n_points=5)
+    assert not tr.verified and "failed" in tr.status
+    with pytest.warns(ConvergenceWarning, match="unverified"):
+        budget = minimal_budget(idm(), "type1", [15.0])
+    assert not budget.verified and budget.status == ("failed",)
+
+
+def test_regions_cli_text_says_unverified(one_iteration, capsys):
+    from stabtools.cli import main
+
+    code = main(["regions", "--model", "ovrv", "--attack", "type1", "--bounds", "delta=-0.1:0.1"])
+    out = capsys.readouterr()
+    assert code == 0
+    rows = [line for line in out.out.splitlines() if line.startswith(("worst case", "stealthiest"))]
+    assert len(rows) == 3 and all("[failed (unverified)]" in r for r in rows), out.out
+    # the regions come from root finding, not casadi, and stay verified: by eq. 3.8 δ* = τk1 + k2 − √(k2² + 2k1)
+    # = −0.1067 < −0.1 and τk1 = 0.125 > 0.1, so the whole box is destabilising
+    assert "destabilizing region  [-0.1, 0.1] (area fraction 1.0000)" in out.out
+
+
+REPORT_SPEC = """
+schema = 1
+[ring]
+vehicles = 10
+length = 350.0
+acc_every = 2
+[[attacks]]
+name = "t1"
+class = "type1"
+bounds = { delta = [-0.1, 0.1] }
+[analyses]
+single_vehicle = false
+attack_regions = false
+mixed_ring = false
+prediction_vs_simulation = false
+fundamental_diagrams = false
+[analyses.worst_case]
+budget_speeds = [15.0]
+"""
+
+
+def test_report_worst_case_section_says_unverified(one_iteration):
+    """The report's worst-case table shows every non-converged solve as "failed (unverified)"."""
+    import warnings
+
+    from stabtools.report.context import ReportContext
+    from stabtools.report.sections import _section_worst_case
+    from stabtools.report.spec import load_spec
+
+    ctx = ReportContext(load_spec(REPORT_SPEC))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        section = _section_worst_case(ctx)
+    assert any(issubclass(w.category, ConvergenceWarning) for w in caught)
+    table = next(b for b in section.blocks if getattr(b, "name", "") == "worst-case")
+    statuses = [row[6] for row in table.rows]
+    assert statuses and all(s == "failed (unverified)" for s in statuses), statuses
+    budget = next(b for b in section.blocks if getattr(b, "name", "") == "budget-t1")
+    # no solve behind this one: the unattacked paper OVRV already has λ2 = 0.76 > 0 (eq. 3.7 at δ = 0), so the
+    # budget is 0 ("unstable") and stays verified
+    assert [row[2] for row in budget.rows] == ["unstable"]
+    assert ctx.summary["worst_case"]["t1"]["worst λ2"]["status"] == "failed"

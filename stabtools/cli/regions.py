@@ -141,6 +141,7 @@ def _plot(out: dict, model, path: str) -> None:
 
 def run(args) -> int:
     from stabtools.core.limits import check_grid
+    from stabtools.regions.worstcase import status_text
 
     limits = limits_from_args(args)
     if args.n_grid is not None and args.attack in ("type1", "type2"):
@@ -170,6 +171,6 @@ def run(args) -> int:
     for key in ("worst_case", "worst_case_hinf", "stealthiest"):
         sol = out[key]
         gains = ", ".join(f"{k}={v:.6g}" for k, v in sol.delta.items()) if sol.delta else "-"
-        rows.append((key.replace("_", " "), f"{gains}; {sol.objective} = {sol.value:.6g} [{sol.status}]"))
+        rows.append((key.replace("_", " "), f"{gains}; {sol.objective} = {sol.value:.6g} [{status_text(sol.status)}]"))
     print_table(rows)
     return 0

@@ -310,6 +310,7 @@ def _worst_points(acc, speed: float, bounds: dict) -> dict:
 def _section_worst_case(ctx: ReportContext) -> Section:
     from stabtools.regions.worstcase import (
         minimal_budget,
+        status_text,
         stealthiest_attack,
         trace_boundary,
         worst_attack,
@@ -332,24 +333,28 @@ def _section_worst_case(ctx: ReportContext) -> Section:
         entry = {k: s.to_dict() for k, s in sols.items()}
         for label, s in sols.items():
             gains = ", ".join(f"{k} = {v:.6g}" for k, v in (s.delta or {}).items()) or "—"
-            rows.append((name, label, gains, s.objective, s.value, s.lambda2, s.status, s.message))
+            rows.append((name, label, gains, s.objective, s.value, s.lambda2, status_text(s.status), s.message))
         ring_sol = worst_ring_attack(ctx.spec.ring_at(att, {p: 0.0 for p in att.params}), bounds,
                                      rdc_margin=cfg.rdc_margin)
         entry["worst_ring"] = ring_sol.to_dict()
         gains = ", ".join(f"{k} = {v:.6g}" for k, v in (ring_sol.delta or {}).items()) or "—"
         rows.append((name, "worst for the ring (max Re λ)", gains, "ring max Re λ", ring_sol.max_real_eig,
-                     None, ring_sol.status, f"{ring_sol.message} (unattacked ring: "
+                     None, status_text(ring_sol.status), f"{ring_sol.message} (unattacked ring: "
                                             f"{ring_sol.baseline_max_real_eig:.4g} 1/s)"))
         budget = minimal_budget(acc, att.attack, list(cfg.budget_speeds), rdc_margin=cfg.rdc_margin)
         entry["minimal_budget"] = budget.to_dict()
         blocks.append(Table(f"budget-{name}", ("speed [m/s]", "minimal budget", "status"),
-                            tuple(zip(budget.speeds.tolist(), budget.budget.tolist(), budget.status, strict=True)),
+                            tuple(zip(budget.speeds.tolist(), budget.budget.tolist(), map(status_text, budget.status),
+                                      strict=True)),
                             f"Smallest bound for which an admissible destabilising `{name}` attack exists."))
         if att.attack == "type2":
             for level in ("lambda2", "degrading"):
                 tr = trace_boundary(acc, "type2", speed, bounds, level=level, n_grid=cfg.n_grid,
                                     rdc_margin=cfg.rdc_margin)
                 entry[f"boundary_{level}"] = {**tr.to_dict(), "rdc_margin": cfg.rdc_margin}
+                if not tr.verified:
+                    notes.append(f"{tr.status.count('failed')} of {len(tr.status)} points of the {level} boundary "
+                                 "are unverified (the solver did not converge there)")
                 if _is_paper_ovrv(acc):
                     from stabtools.linear.closedforms import lambda2_type2_zero_delta1, theta_zero_delta2
 

@@ -43,7 +43,14 @@ is where users import them from.  May import: ``core``, ``models``, ``linear``, 
 """
 
 from stabtools.regions.worstcase.problems import ATTACK_GAINS, NO_ATTACK_MESSAGE, parse_bounds
-from stabtools.regions.worstcase.results import AttackSolution, BoundaryTrace, BudgetCurve, RingAttackSolution
+from stabtools.regions.worstcase.results import (
+    UNVERIFIED,
+    AttackSolution,
+    BoundaryTrace,
+    BudgetCurve,
+    RingAttackSolution,
+    status_text,
+)
 from stabtools.regions.worstcase.ring import worst_ring_attack
 from stabtools.regions.worstcase.single import stealthiest_attack, worst_attack
 from stabtools.regions.worstcase.sweeps import minimal_budget, trace_boundary
@@ -61,4 +68,6 @@ __all__ = [
     "trace_boundary",
     "minimal_budget",
     "parse_bounds",
+    "UNVERIFIED",
+    "status_text",
 ]

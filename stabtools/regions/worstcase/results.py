@@ -18,7 +18,28 @@ import numpy as np
 from stabtools.core.display import html_table
 from stabtools.core.jsonio import jsonable
 
-__all__ = ["AttackSolution", "RingAttackSolution", "BoundaryTrace", "BudgetCurve"]
+__all__ = ["AttackSolution", "RingAttackSolution", "BoundaryTrace", "BudgetCurve", "UNVERIFIED", "status_text"]
+
+#: The word every text built from a solve that did not converge carries (``status == "failed"``): IPOPT ended
+#: without an answer that passed the numpy check, so nothing about the problem was established.
+UNVERIFIED = "unverified"
+
+
+def status_text(status: str) -> str:
+    """A result status as shown in tables and reports: ``"failed"`` becomes ``"failed (unverified)"``.
+
+    Parameters
+    ----------
+    status : str
+        ``"optimal"``, ``"acceptable"``, ``"infeasible"``, ``"unstable"``, ``"ok"``, ``"outside"``,
+        ``"inadmissible"`` or ``"failed"`` (a solve that did not converge).
+
+    Returns
+    -------
+    str
+        The status, with ``" (unverified)"`` appended for ``"failed"``.
+    """
+    return f"{status} ({UNVERIFIED})" if status == "failed" else status
 
 
 class _JsonMixin:
@@ -73,7 +94,9 @@ class AttackSolution(_JsonMixin):
         Objective value: ``λ2`` (``"lambda2"``), ``‖G‖∞`` (``"hinf"``), ``Σ w_j δ_j²`` (``"stealth"``).
     objective : str
     status : str
-        ``"optimal"``, ``"infeasible"`` or ``"failed"``.
+        ``"optimal"``, ``"acceptable"``, ``"infeasible"`` or ``"failed"`` (IPOPT did not converge from any
+        start, or no answer passed the numpy check: a :class:`~stabtools.core.errors.ConvergenceWarning` is
+        issued, :attr:`verified` is False and the message says "unverified").
     success : bool
         The solver converged and the answer passed an independent numpy check (for ``"infeasible"``:
         IPOPT reported infeasibility and no point of the coarse start grid is feasible).
@@ -115,6 +138,12 @@ class AttackSolution(_JsonMixin):
     baseline_lambda2: float = math.nan
     frequency: float | None = None
     destabilising: bool = False
+
+    @property
+    def verified(self) -> bool:
+        """False when the solve did not converge (``status == "failed"``, a :class:`ConvergenceWarning` was
+        issued and the message says :data:`UNVERIFIED`)."""
+        return self.status != "failed"
 
     def plot(self, ax=None, *, region=None):
         """The answer's gains marked on ``region`` (a Region or Lambda2Grid), else λ2 unattacked vs attacked.
@@ -193,6 +222,11 @@ class RingAttackSolution(_JsonMixin):
     relaxed_value: float = math.nan
     wave_number: int = 0
 
+    @property
+    def verified(self) -> bool:
+        """False when the solve did not converge (``status == "failed"``)."""
+        return self.status != "failed"
+
     def plot(self, ax=None):
         """Largest real part of the ring's eigenvalues without and with the shared attack.
 
@@ -257,6 +291,11 @@ class BoundaryTrace(_JsonMixin):
     status: tuple
     bounds: dict
     solve_time: float
+
+    @property
+    def verified(self) -> bool:
+        """False when any traced point's solve did not converge (a ``"failed"`` point status)."""
+        return "failed" not in self.status
 
     @property
     def segments(self) -> list[np.ndarray]:
@@ -335,6 +374,11 @@ class BudgetCurve(_JsonMixin):
     status: tuple
     message: str
     solve_time: float
+
+    @property
+    def verified(self) -> bool:
+        """False when the solve at any speed did not converge (a ``"failed"`` speed status)."""
+        return "failed" not in self.status
 
     def plot(self, ax=None):
         """The minimal budget against the equilibrium speed.

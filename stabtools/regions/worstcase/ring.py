@@ -19,7 +19,7 @@ import numpy as np
 from stabtools.core.errors import EquilibriumError, ParameterError
 from stabtools.linear.ring import Ring, analyze_ring
 from stabtools.regions.worstcase import problems as pb
-from stabtools.regions.worstcase.results import RingAttackSolution
+from stabtools.regions.worstcase.results import UNVERIFIED, RingAttackSolution
 
 __all__ = ["worst_ring_attack"]
 
@@ -151,7 +151,7 @@ def worst_ring_attack(
         if not infeasible:
             pb._warn("worst_ring_attack", last)
         msg = (pb.NO_ATTACK_MESSAGE + " (no admissible shared attack)") if infeasible else \
-            f"solver failed ({last})"
+            f"{UNVERIFIED}: solver failed ({last})"
         return RingAttackSolution(kind, {}, math.nan, {}, math.nan, math.nan, math.nan, float(base),
                                   "infeasible" if infeasible else "failed", infeasible, msg, iters, elapsed,
                                   last)

@@ -20,7 +20,7 @@ from stabtools.linear.criteria import rdc_mask
 from stabtools.linear.transfer import peak_gain
 from stabtools.models.laws import CarFollowingModel
 from stabtools.regions.worstcase import problems as pb
-from stabtools.regions.worstcase.results import AttackSolution
+from stabtools.regions.worstcase.results import UNVERIFIED, AttackSolution
 
 __all__ = ["worst_attack", "stealthiest_attack"]
 
@@ -133,7 +133,7 @@ def worst_attack(
         if not infeasible:
             pb._warn("worst_attack", statuses[-1])
         msg = (f"{pb.NO_ATTACK_MESSAGE} (no attack in the box satisfies the RDC with margin {margin:g})"
-               if infeasible else f"solver failed ({statuses[-1]})")
+               if infeasible else f"{UNVERIFIED}: solver failed ({statuses[-1]})")
         return AttackSolution(attack, su.name, v, {}, math.nan, math.nan, objective,
                               "infeasible" if infeasible else "failed", infeasible, msg, iters, elapsed,
                               statuses[-1], baseline_lambda2=base)
@@ -242,7 +242,7 @@ def stealthiest_attack(
     if best is None:
         pb._warn("stealthiest_attack", statuses[-1])
         return AttackSolution(attack, name, v, {}, math.nan, math.nan, "stealth", "failed", False,
-                              f"solver failed ({statuses[-1]})", iters, elapsed, statuses[-1],
+                              f"{UNVERIFIED}: solver failed ({statuses[-1]})", iters, elapsed, statuses[-1],
                               baseline_lambda2=base)
     d = pb._gain_dict(su.attacked, best.x[: problem.nd])
     msg = f"stealthiest attack with lambda2 >= {tgt:g}: weighted size {best.value:.6g}"

@@ -20,7 +20,7 @@ from stabtools.core.errors import EquilibriumError, ParameterError
 from stabtools.linear.criteria import rdc_mask
 from stabtools.models.laws import CarFollowingModel
 from stabtools.regions.worstcase import problems as pb
-from stabtools.regions.worstcase.results import BoundaryTrace, BudgetCurve
+from stabtools.regions.worstcase.results import UNVERIFIED, BoundaryTrace, BudgetCurve
 
 __all__ = ["trace_boundary", "minimal_budget"]
 
@@ -117,8 +117,8 @@ def trace_boundary(
             status.append("ok")
     elapsed = time.perf_counter() - t0
     inside = np.isfinite(d2s)
-    if status.count("failed") == n:
-        pb._warn("trace_boundary", "no point converged")
+    if "failed" in status:
+        pb._warn("trace_boundary", f"{status.count('failed')} of {n} points did not converge ({UNVERIFIED})")
     return BoundaryTrace(su.name, attack, v, level, float(c), d1s, d2s, inside, tuple(status),
                          {"delta1": (float(lo[0]), float(hi[0])), "delta2": (float(lo[1]), float(hi[1]))},
                          elapsed)
@@ -218,7 +218,7 @@ def minimal_budget(
                 status.append("infeasible")
             else:
                 status.append("failed")
-                pb._warn(f"minimal_budget at speed {v:g} m/s", "no start converged")
+                pb._warn(f"minimal_budget at speed {v:g} m/s", f"no start converged ({UNVERIFIED})")
             continue
         prev = (best.x, best.sol["lam_x"], best.sol["lam_g"])
         budget[i] = best.x[-1]
