@@ -176,7 +176,7 @@ def test_verdict_sentences_flip(three_rate):
     bad = ode.verdicts()
     assert bad[0].startswith("3 of 3 simulated rates fall outside their tolerance")
     assert bad[1].startswith("In 3 of the 3 rows that resolve the difference") and "does not match" in bad[1]
-    assert bad[2].startswith("1 simulated rings are classified otherwise") and "near neutral" in bad[2]
+    assert bad[2].startswith("1 simulated ring(s) classified otherwise") and "near neutral" in bad[2]
     assert "as the continuous prediction says" in bad[3]
     assert ode.follows_discrete_map is False and not ode.all_agree
     # a fit too biased to resolve the difference: the table says it cannot tell the two apart

@@ -462,7 +462,7 @@ class GrowthValidation(_ValidationOutput):
                    if not (ok or mg)]
         out.append(f"Every stable/unstable classification of the {sch} map is confirmed by the simulation."
                    if not cls_bad else
-                   f"{len(cls_bad)} simulated rings are classified otherwise than the {sch} map predicts: "
+                   f"{len(cls_bad)} simulated ring(s) classified otherwise than the {sch} map predicts: "
                    + "; ".join(cls_bad) + ".")
         for k in np.flatnonzero(self.predicted_stable_discrete != self.predicted_stable):
             lab = self.labels[k]
