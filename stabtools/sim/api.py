@@ -293,9 +293,11 @@ def simulate(
     dt_bound = np.full(nb, np.nan)
     if check_dt and scheme == "euler":
         modes = ring_modes(eq[2])
+        bounds: dict[int, float] = {}  # rings with the same linearisation share one eigenvalue array
         for b, ev in enumerate(modes):
             if ev is not None:
-                dt_bound[b] = euler_dt_bound(ev)
+                hit = bounds.get(id(ev))
+                dt_bound[b] = hit if hit is not None else bounds.setdefault(id(ev), euler_dt_bound(ev))
         worst = int(np.nanargmin(dt_bound)) if np.any(np.isfinite(dt_bound)) else None
         if worst is not None and dt > dt_bound[worst]:
             ev = modes[worst]

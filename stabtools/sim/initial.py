@@ -149,14 +149,18 @@ def initial_state(rings: Sequence[Ring], initial: InitialCondition | Sequence[In
     noisy = np.flatnonzero(noise > 0)
     if noisy.size:
         seeds = col(lambda ic: seed if ic.seed is None else ic.seed, object)
-        draws: dict[tuple, np.ndarray] = {}
-        for b in noisy.tolist():
+        draws: dict[tuple, int] = {}
+        rows, use = [], np.empty(noisy.size, dtype=np.intp)
+        for j, b in enumerate(noisy.tolist()):
             key = (seeds[b], noise[b])
-            eps = draws.get(key)
-            if eps is None:
-                eps = np.random.default_rng([seeds[b], 0]).normal(0.0, noise[b], m)
-                eps = draws[key] = eps - eps.mean()
-            gaps[b] += eps
+            k = draws.get(key)
+            if k is None:
+                k = draws[key] = len(rows)
+                rows.append(np.random.default_rng([seeds[b], 0]).normal(0.0, noise[b], m))
+            use[j] = k
+        eps = np.array(rows)
+        eps -= eps.mean(axis=1, keepdims=True)  # row by row the same pairwise sum as eps_b.mean()
+        gaps[noisy] += eps[use]
     dip_vehicle = col(lambda ic: ic.dip_vehicle, np.int64)
     dip = col(lambda ic: ic.dip)
     # the checks, in the order they apply to each ring; the first failing ring is reported
@@ -454,16 +458,18 @@ def ring_modes(beta: np.ndarray) -> list[np.ndarray | None]:
     """
     nb, m, _ = beta.shape
     out: list[np.ndarray | None] = [None] * nb
-    done: dict[bytes, np.ndarray] = {}
-    for b in range(nb):
-        if not np.all(np.isfinite(beta[b])):
-            continue
-        key = beta[b].tobytes()
-        ev = done.get(key)
-        if ev is None:
-            p = ring_period(beta[b])
-            ev = done[key] = _bloch_modes(beta[b, :p], m // p)
-        out[b] = ev
+    finite = np.flatnonzero(np.all(np.isfinite(beta.reshape(nb, -1)), axis=1))
+    if finite.size == 0:
+        return out
+    rows = np.ascontiguousarray(beta[finite].reshape(finite.size, -1))
+    _, first, where = np.unique(rows.view(np.dtype((np.void, rows.shape[1] * 8))).ravel(), return_index=True,
+                                return_inverse=True)
+    solved = []
+    for b in finite[first].tolist():
+        p = ring_period(beta[b])
+        solved.append(_bloch_modes(beta[b, :p], m // p))
+    for b, u in zip(finite.tolist(), where.reshape(-1).tolist(), strict=True):
+        out[b] = solved[u]
     return out
 
 
