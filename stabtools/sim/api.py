@@ -250,7 +250,7 @@ def simulate(
         raise ParameterError(f"The 'rings' parameter must hold rings of equal size. Got sizes "
                              f"{sorted({r.size for r in rings})} instead.")
     if not (math.isfinite(dt) and dt > 0):
-        raise ParameterError(f"The 'dt' parameter must be > 0. Got {dt!r} instead.")
+        raise ParameterError(f"The 'dt' parameter must be a finite number > 0. Got {dt!r} instead.")
     if scheme not in SCHEMES:
         raise ParameterError(f"unknown scheme '{scheme}'; choose from {', '.join(SCHEMES)}")
     if not (v_max > 0 and not math.isnan(v_max)):
