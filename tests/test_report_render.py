@@ -475,3 +475,22 @@ def test_progress_is_silent_off_a_tty_and_when_quiet():
     list(bar)
     bar.close()
     assert "steps" in tty.getvalue()
+
+
+def test_report_figure_is_at_least_150_dpi_and_releases_pyplot_figures():
+    import struct
+
+    from stabtools.report.context import FIGURE_DPI, report_figure
+
+    fig = plt.figure(figsize=(4.0, 3.0))
+    fig.add_subplot(1, 1, 1).plot([0, 1], [0, 1])
+    number = fig.number
+    out = report_figure(fig, "f", "A figure.")
+    assert number not in plt.get_fignums()  # closed, not only cleared
+    width, height = struct.unpack(">II", out.png()[16:24])  # the PNG header's IHDR size [px]
+    # 4 × 3 in at 150 dpi is 600 × 450 px; the tight bounding box trims only the white margin (90 dpi, the
+    # old setting, could not exceed 360 × 270)
+    assert FIGURE_DPI == 150 and 0.85 * 600 < width <= 600 and 0.85 * 450 < height <= 450
+    with pytest.raises(ValueError, match="dpi"):
+        report_figure(plt.figure(), "g", "", dpi=90)
+    plt.close("all")

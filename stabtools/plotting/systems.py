@@ -15,12 +15,17 @@ import numpy as np
 __all__ = ["frequency_response_plot", "bode_plot", "nyquist_plot", "ring_eigenvalue_plot"]
 
 
-def _axes(ax, figsize=(6.4, 4.0)):
-    """A new constrained-layout figure and axes (no pyplot, no global state), or the caller's axes."""
-    from matplotlib.figure import Figure
+def _figure(figsize):
+    """A new constrained-layout pyplot figure (pyplot, so that a notebook's inline backend shows it)."""
+    import matplotlib.pyplot as plt
 
+    return plt.figure(figsize=figsize, layout="constrained")
+
+
+def _axes(ax, figsize=(6.4, 4.0)):
+    """A new figure and axes (:func:`_figure`), or the caller's axes."""
     if ax is None:
-        fig = Figure(figsize=figsize, layout="constrained")
+        fig = _figure(figsize)
         return fig, fig.add_subplot(1, 1, 1)
     return ax.figure, ax
 
@@ -126,11 +131,10 @@ def bode_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks: M
     ['|G(iω)|', 'phase [deg]']
     """
     import control as ct
-    from matplotlib.figure import Figure
 
     w = np.geomspace(1e-3, 3.0, 600) if frequency is None else np.asarray(frequency, dtype=float)
     peaks = peaks or {}
-    fig = Figure(figsize=(6.4, 5.2), layout="constrained")
+    fig = _figure((6.4, 5.2))
     mag_ax, ph_ax = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
     for k, (label, sys) in enumerate(systems.items()):
         resp = ct.frequency_response(sys, w)
@@ -190,15 +194,10 @@ def nyquist_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks
     'Re G(iω)'
     """
     import control as ct
-    from matplotlib.figure import Figure
 
     w = np.geomspace(1e-4, 10.0, 2000) if frequency is None else np.asarray(frequency, dtype=float)
     peaks = peaks or {}
-    if ax is None:
-        fig = Figure(figsize=(5.6, 5.6), layout="constrained")
-        ax = fig.add_subplot(1, 1, 1)
-    else:
-        fig = ax.figure
+    fig, ax = _axes(ax, (5.6, 5.6))
     circle = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 361))
     ax.plot(circle.real, circle.imag, color="0.4", lw=0.8, ls="--", label="|G| = 1")
     ax.plot([-1.0], [0.0], "+", color="k", ms=9, mew=1.5, label="critical point −1")

@@ -7,6 +7,7 @@ Owns nothing that computes; sections (``stabtools.report.build`` for the analyti
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 
 from stabtools.linear.ring import analyze_ring
@@ -114,7 +115,8 @@ def report_figure(fig, name: str, caption: str, *, dpi: int = FIGURE_DPI) -> Fig
     Parameters
     ----------
     fig : matplotlib.figure.Figure
-        The drawn figure; saved with a tight bounding box, then cleared (its memory is released).
+        The drawn figure; saved with a tight bounding box, then cleared and, if pyplot made it, closed (its
+        memory is released).
     name : str
         The figure's name: its file is ``figures/<name>.png`` and its HTML anchor ``figure-<name>``.
     caption : str
@@ -136,6 +138,9 @@ def report_figure(fig, name: str, caption: str, *, dpi: int = FIGURE_DPI) -> Fig
         raise ValueError(f"dpi: report figures need at least {FIGURE_DPI} dpi, got {dpi}")
     out = Figure.from_matplotlib(fig, name, caption, alt=caption, dpi=dpi)
     fig.clf()
+    pyplot = sys.modules.get("matplotlib.pyplot")
+    if pyplot is not None:  # a pyplot figure (python-control's plots): release it from pyplot's registry
+        pyplot.close(fig)
     return out
 
 
