@@ -36,9 +36,6 @@ COLLEAGUE_MODULES = (
 PENDING = {
     "stabtools.bench.sim.benchmark",
     "stabtools.bench.sim.python_loop",
-    "stabtools.sim.initial.euler_dt_bound",
-    "stabtools.sim.initial.initial_state",
-    "stabtools.sim.initial.ring_equilibria",
 }
 
 

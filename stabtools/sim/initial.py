@@ -210,7 +210,22 @@ def ring_equilibria(rings: Sequence[Ring], *, iterations: int = 80) -> tuple[np.
     Solves ``Σ_i s_e,i(v*) = L − Σ_i l_i`` for each ring by a bisection vectorised over the batch on
     ``[0, v_cap)`` (``v_cap``: the smallest ``max_speed_param`` of the ring's vehicles, else 1000 m/s),
     assuming the total gap increases with the speed (as :func:`stabtools.linear.ring.ring_equilibrium`, which this
-    matches to ``1e-9`` m/s).  Rings without a solution get NaN.
+    matches to ``1e-9`` m/s).  Rings without a solution get NaN.  Rings with the same vehicle classes and free
+    length are solved once.
+
+    Parameters
+    ----------
+    rings : sequence of Ring
+        The batch (all of ``m`` vehicles).
+    iterations : int
+        Bisection halvings (default 80: the bracket collapses to adjacent floats well before).
+
+    Returns
+    -------
+    speeds : ndarray (batch,)
+        Equilibrium speeds ``v*`` [m/s] (NaN: no equilibrium).
+    gaps : ndarray (batch, m)
+        Equilibrium gaps ``s_e,i(v*)`` [m] (NaN rows: no equilibrium).
     """
     speed, gaps, _ = _equilibria(tuple(rings), iterations=iterations, with_beta=False)
     return speed, gaps
@@ -477,7 +492,17 @@ def euler_dt_bound(eigenvalues: np.ndarray) -> float:
     """Largest ``dt`` [s] for which forward Euler is stable on every stable mode: ``min −2 Re λ/|λ|²``.
 
     ``|1 + dt λ| ≤ 1  ⇔  dt ≤ −2 Re λ / |λ|²`` for ``Re λ < 0``; modes with ``Re λ ≥ 0`` are unstable in the
-    ODE itself and impose no bound.  Returns ``inf`` if no mode is stable.
+    ODE itself and impose no bound.
+
+    Parameters
+    ----------
+    eigenvalues : array_like of complex
+        Eigenvalues ``λ`` [1/s] of the linearised ring (e.g. one entry of :func:`ring_modes`).
+
+    Returns
+    -------
+    float
+        The bound [s]; ``inf`` if no mode is stable.
     """
     lam = np.asarray(eigenvalues, dtype=complex)
     stable = lam.real < 0
