@@ -12,7 +12,7 @@ from stabtools.cli._common import (
     print_json,
     print_table,
 )
-from stabtools.core.errors import ModelError, ParameterError
+from stabtools.core.errors import ModelError
 
 HELP = "linearise one car-following model at an equilibrium: β, RDC, λ2, ‖G‖∞"
 
@@ -75,10 +75,7 @@ def analyze(model, speed=None, gap=None) -> dict:
 
 def run(args) -> int:
     limits = limits_from_args(args)
-    if args.speed is not None and args.speed < 0:
-        raise ParameterError(f"--speed must be >= 0. Got {args.speed} instead.")
-    if args.gap is not None and args.gap <= 0:
-        raise ParameterError(f"--gap must be > 0. Got {args.gap} instead.")
+    # a negative --speed or a gap <= 0 is refused by the equilibrium solvers, with the API's message
     out = analyze(model_from_args(args, limits), args.speed, args.gap)
     if args.json:
         beta1 = out["beta"][0]

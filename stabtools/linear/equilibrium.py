@@ -209,7 +209,7 @@ def equilibrium_gap(model: CarFollowingModel, speed, params: Mapping | None = No
     s = np.where(bad_speed, np.nan, s)
     if strict and np.any(np.isnan(s)):
         bad = np.asarray(v * np.ones_like(s))[np.isnan(s)].flat[0]
-        bound = ""
+        bound = " (speeds must be >= 0)" if bad < 0 else ""
         if model.max_speed_param is not None:
             vm = np.asarray(vmax * np.ones_like(s))[np.isnan(s)].flat[0]
             bound = f" (speeds must be >= 0 and below {model.max_speed_param} = {vm:g} m/s)"
@@ -270,8 +270,7 @@ def equilibrium_speed(model: CarFollowingModel, gap, params: Mapping | None = No
     v = np.where(~np.isfinite(s) | (s <= 0), np.nan, v)
     if strict and np.any(np.isnan(v)):
         bad = np.asarray(s * np.ones_like(v))[np.isnan(v)].flat[0]
-        raise EquilibriumError(
-            f"no equilibrium speed for model {model.name} at gap {bad:g} m "
-            "(the gap is shorter than the model's jam gap, or f(s, 0, v) has no root in v >= 0)"
-        )
+        why = "gaps must be > 0" if not bad > 0 else \
+            "the gap is shorter than the model's jam gap, or f(s, 0, v) has no root in v >= 0"
+        raise EquilibriumError(f"no equilibrium speed for model {model.name} at gap {bad:g} m ({why})")
     return v.item() if v.ndim == 0 else v
