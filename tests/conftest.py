@@ -7,7 +7,13 @@ import fcntl
 import os
 import pickle
 
-import matplotlib
+# One BLAS/OpenMP thread per process, set before numpy loads: pytest-xdist already runs one worker per core, and
+# a multi-threaded OpenBLAS on a busy machine spins (a 400 x 400 eigvals: 5x the CPU time).  Children (report
+# process pools, subprocess tests) inherit it.  An explicit setting in the environment wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 
