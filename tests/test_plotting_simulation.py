@@ -40,7 +40,7 @@ def _two_vehicle_result(collision_time=None):
 
 
 def test_speed_field_interpolates_linearly_between_vehicles_across_the_wrap():
-    t, x, field = speed_field(_two_vehicle_result(), cells=20)   # cell centres 2.5, 7.5, …, 97.5 m
+    t, x, field = speed_field(_two_vehicle_result(), n_grid=20)   # cell centres 2.5, 7.5, …, 97.5 m
     np.testing.assert_allclose(x, np.arange(20) * 5.0 + 2.5)
     # t = 0: 10 m → 4 m/s, 60 m → 8 m/s.  x = 37.5 (cell 7): 27.5/50 of the way from 4 to 8 → 6.2;
     # x = 87.5 (cell 17): 27.5/50 from 8 (at 60) to 4 (at 110) → 5.8; x = 2.5 (cell 0, ≡ 102.5 m): 42.5/50
@@ -55,14 +55,14 @@ def test_speed_field_interpolates_linearly_between_vehicles_across_the_wrap():
 
 
 def test_speed_field_stops_at_the_collision():
-    _, _, field = speed_field(_two_vehicle_result(collision_time=0.5), cells=10)
+    _, _, field = speed_field(_two_vehicle_result(collision_time=0.5), n_grid=10)
     assert np.isfinite(field[0]).all() and np.isnan(field[1]).all()
 
 
 def test_speed_field_refuses_results_without_trajectories():
     res = _two_vehicle_result()
-    with pytest.raises(ValueError, match="cells"):
-        speed_field(res, cells=1)
+    with pytest.raises(ValueError, match="n_grid"):
+        speed_field(res, n_grid=1)
     res.position = None
     with pytest.raises(ValueError, match="record_every"):
         speed_field(res)
@@ -80,10 +80,10 @@ def _boxes_overlap(a, b) -> bool:
 
 
 def test_space_time_plot_image_is_the_speed_field_with_a_colour_bar(batch):
-    fig = space_time_plot(batch, scenario=1, cells=120)
+    fig = space_time_plot(batch, scenario=1, n_grid=120)
     ax = fig.axes[0]
     (img,) = ax.images
-    _, _, field = speed_field(batch, scenario=1, cells=120)
+    _, _, field = speed_field(batch, scenario=1, n_grid=120)
     np.testing.assert_array_equal(np.asarray(img.get_array()), field.T)
     lo, hi = img.get_clim()
     v = batch.speed[1]

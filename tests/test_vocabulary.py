@@ -15,7 +15,8 @@ grid resolution               ``n_grid`` (regions, ``platoon_peak_gain``, CLI   
                               ``resolution`` (``Region.plot``, ``region_plot``,
                               TOML ``attack_regions``), TOML ``boundary_points``,
                               ``points`` (``mixed_ring``), ``frequencies``
-                              (``single_vehicle``)
+                              (``single_vehicle``), ``cells`` (the new
+                              speed-coloured space-time image, never released)
 frequency bounds [rad/s]      ``wmin``/``wmax`` (``platoon_peak_gain``),             ``frequency_min`` /
                               ``frequency_max`` (worst cases, TOML)                  ``frequency_max``
 linearise / linearize         ``linearize``, ``Linearization``; report table and     ``linearize`` (-ize)
@@ -55,7 +56,8 @@ from stabtools.report.spec_fields import keys
 from stabtools.report.spec_read import RENAMED_KEYS
 
 #: Spellings retired by the vocabulary, in parameter names, CLI options and TOML keys.
-RETIRED = {"n_points", "resolution", "wmin", "wmax", "w_min", "w_max", "boundary_points", "frequencies"}
+RETIRED = {"n_points", "resolution", "wmin", "wmax", "w_min", "w_max", "boundary_points", "frequencies",
+           "cells"}
 #: Where ``kind`` is a parameter and means something other than the region kind (see the module docstring).
 KIND_ELSEWHERE = {
     "stabtools.sim.initial.InitialCondition",       # kind of initial condition

@@ -37,7 +37,7 @@ def _shown_end(result, scenario: int) -> int:
     return t.size
 
 
-def speed_field(result, *, scenario: int = 0, cells: int = 240) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def speed_field(result, *, scenario: int = 0, n_grid: int = 240) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The ring's speed as a time × position field: each recorded state's vehicle speeds, interpolated
     linearly (and periodically, across the wrap) between consecutive vehicles along the ring.
 
@@ -47,29 +47,29 @@ def speed_field(result, *, scenario: int = 0, cells: int = 240) -> tuple[np.ndar
         A simulation with trajectories (``simulate(..., record_every=...)``).
     scenario : int, default 0
         Ring of the batch.
-    cells : int, default 240
-        Number of position cells along the ring (cell centres ``(k + ½) L / cells``).
+    n_grid : int, default 240
+        Number of position cells along the ring (cell centres ``(k + ½) L / n_grid``).
 
     Returns
     -------
     times : ndarray (T,)
         Recorded times [s].
-    positions : ndarray (cells,)
+    positions : ndarray (n_grid,)
         Cell centres along the ring [m], in ``[0, L)``.
-    speed : ndarray (T, cells)
+    speed : ndarray (T, n_grid)
         Speed [m/s] at each cell and time; NaN after the ring's collision (the state is not physical).
 
     Raises
     ------
     ValueError
-        If the result holds no trajectories or ``cells < 2``.
+        If the result holds no trajectories or ``n_grid < 2``.
     """
     if result.position is None or result.speed is None:
         raise ValueError("the result has no trajectories; simulate with record_every=...")
-    if int(cells) < 2:
-        raise ValueError(f"cells: need at least 2 position cells, got {cells!r}")
+    if int(n_grid) < 2:
+        raise ValueError(f"n_grid: need at least 2 position cells, got {n_grid!r}")
     length = float(result.rings[scenario].length)
-    x = (np.arange(int(cells)) + 0.5) * length / int(cells)
+    x = (np.arange(int(n_grid)) + 0.5) * length / int(n_grid)
     t = np.asarray(result.times, dtype=float)
     field = np.full((t.size, x.size), np.nan)
     pos = np.mod(result.position[scenario], length)
@@ -144,7 +144,7 @@ def _draw_trajectories(ax, result, scenario: int, colors, linewidth: float, dash
     return out
 
 
-def space_time_plot(result, *, scenario: int = 0, ax=None, style: str = "speed", cells: int = 240,
+def space_time_plot(result, *, scenario: int = 0, ax=None, style: str = "speed", n_grid: int = 240,
                     vmin: float | None = None, vmax: float | None = None, cmap: str = SPEED_CMAP,
                     overlay=("attacked ACC",), colorbar: bool = True, legend: bool = True,
                     linewidth: float = 0.6) -> Figure:
@@ -166,8 +166,8 @@ def space_time_plot(result, *, scenario: int = 0, ax=None, style: str = "speed",
         Axes to draw on (default: a new figure).
     style : {"speed", "lines"}, default "speed"
         Speed-coloured image or one trajectory line per vehicle.
-    cells : int, default 240
-        Position cells of the image.
+    n_grid : int, default 240
+        Position cells of the image (see :func:`speed_field`).
     vmin, vmax : float, optional
         Colour range [m/s]; default the smallest to the largest speed drawn, widened to at least
         :data:`MIN_SPEED_RANGE`.
@@ -209,7 +209,7 @@ def space_time_plot(result, *, scenario: int = 0, ax=None, style: str = "speed",
     t = result.times
     if style == "speed":
         lo, hi = _speed_limits(result, [scenario])
-        tt, x, field = speed_field(result, scenario=scenario, cells=cells)
+        tt, x, field = speed_field(result, scenario=scenario, n_grid=n_grid)
         img = _speed_image(ax, tt, x, field, vmin=lo if vmin is None else vmin, vmax=hi if vmax is None else vmax,
                            cmap=cmap)
         if colorbar:
@@ -227,7 +227,7 @@ def space_time_plot(result, *, scenario: int = 0, ax=None, style: str = "speed",
     return fig
 
 
-def space_time_grid_plot(result, labels, *, title: str = "", cols: int | None = None, cells: int = 240,
+def space_time_grid_plot(result, labels, *, title: str = "", cols: int | None = None, n_grid: int = 240,
                          cmap: str = SPEED_CMAP, overlay=("attacked ACC",)) -> Figure:
     """Speed-coloured space-time images of every ring of a batch, one panel each, one shared colour scale.
 
@@ -244,7 +244,7 @@ def space_time_grid_plot(result, labels, *, title: str = "", cols: int | None = 
         Figure title.
     cols : int, optional
         Panels per row (default 2 for up to 4 rings, else 5).
-    cells : int, default 240
+    n_grid : int, default 240
         Position cells of each image.
     cmap : str, default SPEED_CMAP ("RdYlGn")
         Matplotlib colour map of the speed.
@@ -284,7 +284,7 @@ def space_time_grid_plot(result, labels, *, title: str = "", cols: int | None = 
         if b >= n:
             ax.set_visible(False)
             continue
-        space_time_plot(result, scenario=b, ax=ax, cells=cells, vmin=lo, vmax=hi, cmap=cmap, overlay=overlay,
+        space_time_plot(result, scenario=b, ax=ax, n_grid=n_grid, vmin=lo, vmax=hi, cmap=cmap, overlay=overlay,
                         colorbar=False, legend=False, linewidth=0.4)
         image = ax.images[0] if ax.images else ax.collections[0]
         for h in ax.get_lines():
