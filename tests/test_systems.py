@@ -172,3 +172,15 @@ def test_exact_peak_gain_agrees_with_python_controls_linfnorm():
     for beta in (PAPER_ACC, (0.2, 0.6, -0.3), (0.05, 0.5, -0.4)):
         norm, _ = control.linfnorm(string_transfer_function(*beta))
         assert norm == pytest.approx(peak_gain(*beta).linf_norm, rel=1e-6)
+
+
+def test_bode_plot_labels_a_platoon_with_its_grid_maximum_and_keeps_the_floor():
+    from stabtools.plotting.systems import MAGNITUDE_FLOOR, bode_plot
+
+    w = np.geomspace(1e-3, 10.0, 400)
+    beta = [(0.1, 0.48, -0.18)] * 4 + [PAPER_ACC]  # one period of the paper ring: 4 drivers then the ACC
+    fig = bode_plot({"platoon": platoon_transfer_function(beta)}, frequency=w)
+    want = np.prod([gain(*b, w) for b in beta], axis=0)  # the closed-form gains' product
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert texts[0] == f"platoon: max |G| on the grid = {want.max():.5g}"
+    assert want.min() < MAGNITUDE_FLOOR and fig.axes[0].get_ylim()[0] == MAGNITUDE_FLOOR

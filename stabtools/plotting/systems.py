@@ -100,13 +100,18 @@ def _legend_below(fig, ax, ncol: int):
         ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
 
 
+#: Lowest magnitude the Bode diagram shows (its roll-off below is cut, so the peaks near 1 stay readable).
+MAGNITUDE_FLOOR = 1e-3
+
+
 def bode_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks: Mapping | None = None):
     """Bode diagram (magnitude and phase) of python-control SISO systems, from ``control.frequency_response``.
 
     The exact peak gain of each system (:func:`~stabtools.linear.transfer.peak_gain`, the closed form of
     ``‖G‖∞`` over ω, eq. 3.1's transfer function) is marked on its magnitude curve with a dot and a dotted
-    drop line at ω*; the magnitude axis shows the string-stability bound ``|G| = 1``.  The legend is below
-    the axes.
+    drop line at ω*; a system without one is labelled with its largest magnitude on the grid.  The magnitude
+    axis shows the string-stability bound ``|G| = 1`` and stops at :data:`MAGNITUDE_FLOOR`.  The legend is
+    below the axes.
 
     Parameters
     ----------
@@ -136,12 +141,15 @@ def bode_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks: M
     peaks = peaks or {}
     fig = _figure((6.4, 5.2))
     mag_ax, ph_ax = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
+    lowest = np.inf
     for k, (label, sys) in enumerate(systems.items()):
         resp = ct.frequency_response(sys, w)
         mag = np.asarray(resp.magnitude, dtype=float).reshape(-1)
         phase = np.degrees(np.unwrap(np.asarray(resp.phase, dtype=float).reshape(-1)))
         pk = peaks.get(label)
-        text = label if pk is None else f"{label}: ‖G‖∞ = {float(pk.hinf_norm):.5g}"
+        text = (f"{label}: max |G| on the grid = {mag.max():.5g}" if pk is None
+                else f"{label}: ‖G‖∞ = {float(pk.hinf_norm):.5g}")
+        lowest = min(lowest, float(np.min(mag)))
         if _marks_peak(pk):
             text += f" at ω* = {float(pk.frequency):.3g} rad/s"
         color = f"C{k % 10}"
@@ -153,6 +161,8 @@ def bode_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks: M
     mag_ax.axhline(1.0, color="0.4", lw=0.8, ls="--", label="|G| = 1 (string-stability bound)")
     mag_ax.set_xlim(w[0], w[-1])
     mag_ax.margins(y=0.08)
+    if lowest < MAGNITUDE_FLOOR:  # keep the peaks readable: a platoon's roll-off would squeeze them
+        mag_ax.set_ylim(bottom=MAGNITUDE_FLOOR)
     mag_ax.set_ylabel("|G(iω)|")
     ph_ax.set_ylabel("phase [deg]")
     ph_ax.set_xlabel("angular frequency ω [rad/s]")

@@ -80,12 +80,12 @@ def _section_single_vehicle(ctx: ReportContext) -> Section:
 
     cfg = ctx.spec.analyses.single_vehicle
     speed = ctx.speed(cfg.speed)
-    rows, systems, peaks, summary = [], {}, {}, {}
+    rows, systems, peaks, betas, summary = [], {}, {}, {}, {}
     for name in cfg.models:
         model = ctx.spec.model(name)
         lin = linearize(model, speed)
         pk = peak_gain(*lin.beta)
-        systems[name], peaks[name] = lin.transfer_function(), pk
+        systems[name], peaks[name], betas[name] = lin.transfer_function(), pk, lin.beta
         summary[name] = {"speed": speed, "gap": lin.gap, "beta": list(lin.beta), "rdc_ok": lin.rdc.ok,
                          "rdc_failed": list(lin.rdc.failed), "lambda2": lin.lambda2,
                          "string_stable": lin.string_stable, "hinf_norm": float(pk.hinf_norm),
@@ -94,10 +94,20 @@ def _section_single_vehicle(ctx: ReportContext) -> Section:
                      lin.lambda2, lin.string_stable, float(pk.hinf_norm), float(pk.frequency)))
     ctx.summary["single_vehicle"] = summary
     w = np.geomspace(cfg.frequency_min, cfg.frequency_max, cfg.n_grid)
+    ring, platoon = ctx.spec.ring, ""
+    if ring.acc_every and ring.hdv in betas and ring.acc in betas:  # one period of the ring's layout
+        from stabtools.linear.systems import platoon_transfer_function
+
+        n = ring.acc_every
+        platoon = f"platoon {n - 1} × {ring.hdv} + {ring.acc} (v0 → v{n})"
+        systems[platoon] = platoon_transfer_function([betas[ring.hdv]] * (n - 1) + [betas[ring.acc]])
+        platoon = (f"; '{platoon}': the leader-to-tail ∏ G_i of one period of the ring's layout "
+                   "(python-control series)")
     fig = _fig(bode_plot(systems, frequency=w, peaks=peaks), "bode",
                "Bode diagram of each model's G(s) at the operating speed (python-control's frequency response; "
-               "dot and dotted line: the exact peak ‖G‖∞ at ω*; dashed: |G| = 1, the string-stability bound).")
-    nyquist = _fig(nyquist_plot(systems, frequency=w, peaks=peaks), "nyquist",
+               "dot and dotted line: the exact peak ‖G‖∞ at ω*; dashed: |G| = 1, the string-stability bound"
+               f"{platoon}).")
+    nyquist = _fig(nyquist_plot(systems, peaks=peaks), "nyquist",
                    "Nyquist curves G(iω) of the same systems (python-control's Nyquist response; dotted: ω < 0). "
                    "A string-stable G stays inside the unit circle; the dot is the exact peak |G(iω*)| = ‖G‖∞.")
     blocks = [
