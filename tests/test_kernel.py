@@ -150,3 +150,63 @@ def test_auto_compiles_a_new_kernel_only_for_large_runs(monkeypatch):
     monkeypatch.setattr(api, "AUTO_COMPILE_WORK", 2e8)
     monkeypatch.setattr(api, "kernel_is_compiled", lambda laws: True)
     assert simulate(rings, duration=10.0, engine="auto", check_dt=False).engine == "numba"
+
+
+@pytest.mark.parametrize("engine", ["numpy", "numba"])
+def test_streamed_recording_equals_in_memory(engine, tmp_path, monkeypatch):
+    # Reference: the same run recorded in memory (the streamed files must hold exactly those samples).  A chunk
+    # of 3 samples forces many flushes, one of them partial, with a collided scenario among the rings.
+    import stabtools.sim.engine as engine_mod
+
+    rings = exact_batch()
+    kw = dict(duration=60.0, record_every=0.7, initial=InitialCondition(gap_noise=0.5), record_dtype="float32",
+              check_dt=False, engine=engine)
+    ref = simulate(rings, **kw)
+    assert ref.collided.any()
+    per_sample = 4 * len(rings) * N * 4
+    monkeypatch.setattr(engine_mod, "STREAM_CHUNK_BYTES", 3 * per_sample)
+    res = simulate(rings, record_to=tmp_path / "rec", **kw)
+    for f, name in zip(("position", "speed", "gap", "acceleration"), engine_mod.RECORD_FILES, strict=True):
+        arr = getattr(res, f)
+        assert isinstance(arr, np.memmap) and arr.shape == ref.speed.shape and arr.dtype == np.float32
+        np.testing.assert_array_equal(arr, getattr(ref, f), err_msg=f)
+        np.testing.assert_array_equal(np.load(tmp_path / "rec" / name), getattr(ref, f), err_msg=name)
+    np.testing.assert_array_equal(res.final_speed, ref.final_speed)
+
+
+def test_record_to_needs_record_every(tmp_path):
+    with pytest.raises(ParameterError, match="'record_to'"):
+        simulate(exact_batch()[:1], duration=1.0, record_to=tmp_path)
+
+
+def test_frozen_scenarios_clamped_like_numpy_when_zero_is_outside_the_bounds():
+    # accel_bounds = (0.05, 2): nobody can brake, the short rings collide; the numpy engine then clamps (and
+    # counts) the frozen scenarios' zero acceleration every step.  The kernel skips frozen rings but must count
+    # the same.
+    rings = exact_batch()
+    kw = dict(duration=60.0, accel_bounds=(0.05, 2.0), record_every=1.0, check_dt=False)
+    ref = simulate(rings, engine="numpy", **kw)
+    assert ref.collided.any() and ref.stats.accel_clamped[ref.collided].min() > 0
+    assert_same(ref, simulate(rings, engine="numba", **kw))
+
+
+@pytest.mark.parametrize("bounds", [None, (-5.0, 5.0)])
+def test_nonfinite_state_error_is_the_numpy_engines(bounds):
+    # The kernel runs ring by ring; the error must still be the one the numpy engine raises (lowest phase,
+    # then lowest slot).  With accel_bounds the NaN acceleration is caught as such, else as a NaN speed.
+    from stabtools.core.errors import SimulationError
+    from stabtools.linear.ring import Ring, Vehicle
+
+    bad = custom_model("k*log(s - 20)", {"k": 1.0})  # NaN once a gap drops below 20 m
+    good = custom_model("0*s + c", {"c": 0.0})
+    rings = [Ring((Vehicle(good), Vehicle(good)), 60.0), Ring((Vehicle(bad), Vehicle(good)), 60.0),
+             Ring((Vehicle(good), Vehicle(bad)), 60.0)]
+    ics = [InitialCondition(speed=5.0), InitialCondition(speed=5.0, dip=5.0, dip_vehicle=0),
+           InitialCondition(speed=5.0, dip=5.0, dip_vehicle=1)]
+    msgs = []
+    for engine in ("numpy", "numba"):
+        with pytest.raises(SimulationError) as exc:
+            simulate(rings, duration=10, initial=ics, check_dt=False, accel_bounds=bounds, engine=engine)
+        msgs.append(str(exc.value))
+    assert msgs[0] == msgs[1]
+    assert ("acceleration" if bounds else "speed") in msgs[0]

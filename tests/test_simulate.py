@@ -93,6 +93,30 @@ def test_initial_condition_errors():
         InitialCondition(kind="random")
 
 
+def test_batched_initial_state_equals_ring_by_ring():
+    # initial_state is vectorised over the batch; the reference is the same function called on each ring alone
+    # (a ring's start never depends on the batch), over every kind of condition and shared/distinct objects.
+    rings = [small_ring(length=L) for L in (300.0, 350.0, 400.0)] + [small_ring(length=350.0, attack="type1")]
+    shared = InitialCondition(gap_noise=0.4)
+    ics = [InitialCondition(kind="equilibrium", dip=1.0, dip_vehicle=3), shared,
+           InitialCondition(speed=4.0, gap_noise=0.2, seed=7), shared]
+    x, v = initial_state(rings, ics, seed=11)
+    for b, (ring, ic) in enumerate(zip(rings, ics, strict=True)):
+        xb, vb = initial_state([ring], ic, seed=11)
+        np.testing.assert_array_equal(x[b], xb[0])
+        np.testing.assert_array_equal(v[b], vb[0])
+
+
+def test_initial_errors_name_the_first_failing_ring():
+    # ring 1 fails on its dip, ring 2 (later) on its noise: the first ring in batch order is reported
+    rings = [small_ring()] * 3
+    ics = [InitialCondition(speed=3.0), InitialCondition(speed=1.0, dip=2.0), InitialCondition(gap_noise=100.0)]
+    with pytest.raises(ParameterError, match="'dip' parameter .* initial speed 1 m/s"):
+        initial_state(rings, ics)
+    with pytest.raises(ParameterError, match="'gap_noise' .* scenario 1"):
+        initial_state(rings, [ics[0], ics[2], ics[1]])
+
+
 # -- the compiled law ----------------------------------------------------------------------------------------
 
 
