@@ -42,7 +42,9 @@ def test_type2_json_and_plot(capsys, tmp_path):
     "argv, message",
     [
         (["--attack", "type2", "--bounds", "delta1=-1.5:0.5"], "must be > -1"),
-        (["--attack", "type2", "--bounds", "delta1=0.5:0.2"], "lo <= hi"),
+        (["--attack", "type2", "--bounds", "delta1=0.5:0.2"], "lo < hi"),
+        (["--attack", "type1", "--bounds", "delta=0.2:0.2"], "The 'delta' bound of a region must have lo < hi"),
+        (["--attack", "combined", "--bounds", "delta1=0.5:0.2"], "lo <= hi"),
         (["--attack", "type1", "--bounds", "delta1=0:1"], "does not apply"),
         (["--attack", "type1", "--bounds", "delta=0"], "malformed --bounds"),
         (["--attack", "type7"], "invalid choice: 'type7'"),  # argparse: the choices are enumerated

@@ -469,7 +469,7 @@ def test_impossible_ring_at_standstill():
 
 
 def test_errors_for_files_and_toml_syntax(tmp_path):
-    with pytest.raises(SpecError, match=r"^spec file not found: .*nope\.toml$"):
+    with pytest.raises(SpecError, match=r"^cannot read spec '.*nope\.toml': No such file or directory$"):
         load_spec(str(tmp_path / "nope.toml"))
     bad = tmp_path / "bad.toml"
     bad.write_text("[ring\nvehicles = 3\n", encoding="utf-8")

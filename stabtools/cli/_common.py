@@ -143,11 +143,7 @@ def ring_from_args(args, limits: Limits | None = None):
     from stabtools.core.limits import check_vehicles
 
     check_vehicles(args.vehicles, limits=limits, command=args.command, field="--vehicles")
-    for name in ("acc_every", "attacked_every"):
-        value = getattr(args, name)
-        if value < 0:
-            raise ParameterError(f"--{name.replace('_', '-')} must be >= 0. Got {value} instead.")
-    from stabtools.linear.ring import mixed_ring
+    from stabtools.linear.ring import mixed_ring  # it checks acc_every/attacked_every >= 0 (the API's message)
     from stabtools.models.laws import get_model
 
     return mixed_ring(

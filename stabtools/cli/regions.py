@@ -61,6 +61,10 @@ def parse_bound_args(attack: str, items: list[str] | None) -> dict[str, tuple[fl
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise ParameterError(f"malformed --bounds '{item[:60]}': bounds must be finite")
         out[name] = (lo, hi)
+    if attack in ("type1", "type2"):  # the box of the regions: checked as type1_region/type2_region check it
+        from stabtools.regions.sets import _check_bounds
+
+        _check_bounds([out[g] for g in gains], gains, attack)
     parse_bounds(attack, out)  # one-line errors: lo > hi, Type II bound <= -1, non-finite
     return out
 

@@ -259,12 +259,13 @@ def _check_bounds(bounds, variables, attack) -> tuple[tuple[float, float], ...]:
         raise ParameterError(
             f"bounds for {attack} must be {len(variables)} (lo, hi) pair(s); got {len(pairs)}")
     for name, (lo, hi) in zip(variables, pairs, strict=True):
+        # the wording of :func:`stabtools.regions.worstcase.parse_bounds` (the CLI checks a region's box here)
         if not (np.isfinite(lo) and np.isfinite(hi)):
-            raise ParameterError(f"bounds of '{name}' must be finite; got ({lo:g}, {hi:g})")
+            raise ParameterError(f"The '{name}' bound must be finite. Got ({lo!r}, {hi!r}) instead.")
         if not lo < hi:
-            raise ParameterError(f"bounds of '{name}' must satisfy lo < hi; got ({lo:g}, {hi:g})")
+            raise ParameterError(f"The '{name}' bound of a region must have lo < hi. Got ({lo!r}, {hi!r}) instead.")
         if name in ("delta1", "delta2") and lo <= -1:
-            raise ParameterError(f"bounds of '{name}' must be > -1 (eq. 4.4); got lower bound {lo:g}")
+            raise ParameterError(f"The '{name}' bound of a {attack} attack must be > -1. Got {lo!r} instead.")
     return pairs
 
 

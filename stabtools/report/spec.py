@@ -386,14 +386,20 @@ def _read(source) -> tuple[str, str]:
 
 
 def _read_file(path: Path) -> str:
+    """The spec's text; the messages are the CLI's (``stabtools report`` reads the file first with the same)."""
+    text = str(path)
+    shown = repr(text if len(text) <= 120 else text[:117] + "...")
     try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError(f"spec file not found: {path}") from None
+        data = path.read_bytes()
+    except OSError as exc:  # missing, a directory, no permission, a name too long, a file used as directory
+        raise SpecError(f"cannot read spec {shown}: {exc.strerror or exc}") from None
+    except ValueError as exc:  # embedded NUL byte
+        raise SpecError(f"cannot read spec {shown}: {exc}") from None
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise SpecError(f"cannot read spec {path}: not UTF-8 text ({exc.reason})") from None
-    except OSError as exc:  # a directory, no permission, a name too long, a file component used as directory
-        raise SpecError(f"cannot read spec {path}: {exc.strerror or exc}") from None
+        raise SpecError(f"spec {shown}: not UTF-8 text (byte {data[exc.start]:#04x} at offset "
+                        f"{exc.start})") from None
 
 
 def _build(data: dict, name: str, size: str | None, *, check: bool) -> Scenario:
