@@ -88,6 +88,14 @@ def test_long_horizon_evidence_matches_separate_runs():
         assert ev.late_speed_std[i] == pytest.approx(float(np.mean(sim.stats.speed_std[0, sel])), rel=1e-12)
     js = json.loads(json.dumps(ev.to_dict(), allow_nan=False))
     assert js["duration"] == 120.0 and len(js["severity_rank"]) == 4
+    # analyses given by the caller are used as they are (None entries are computed)
+    given = [analyze_ring(sets[0][3]), None, None, None]
+    again = C.long_horizon_evidence(sets, duration=120.0, warmup=30.0, initial=ic, engine="numpy", analyses=given)
+    np.testing.assert_array_equal(again.growth_rate, ev.growth_rate)
+    swapped = [analyze_ring(sets[1][3]), None, None, None]  # deliberately the wrong ring for setting 0
+    other = C.long_horizon_evidence(sets, duration=120.0, warmup=30.0, initial=ic, engine="numpy",
+                                    analyses=swapped)
+    assert other.growth_rate[0] == ev.growth_rate[1]
 
 
 def test_long_horizon_evidence_errors():
@@ -96,6 +104,9 @@ def test_long_horizon_evidence_errors():
     ring = paper_ring(layout=SMALL)
     with pytest.raises(ParameterError, match="unknown attack class 'type3'"):
         C.long_horizon_evidence([("x", "type3", {}, ring)], duration=10.0, warmup=1.0)
+    with pytest.raises(ParameterError, match="'analyses' parameter"):
+        C.long_horizon_evidence([("x", "type1", {"delta": 0.0}, ring)], duration=10.0, warmup=1.0,
+                                analyses=[None, None])
     with pytest.raises(ParameterError, match="'warmup' parameter"):
         C.long_horizon_evidence([("x", "type1", {"delta": 0.0}, ring)], duration=10.0, warmup=20.0)
 

@@ -407,6 +407,7 @@ def _section_mixed_ring(ctx: ReportContext) -> Section:
         f"{base.long_wave_index:.4g} s². The paper judges each attacked ACC by its own λ2; here the ring's "
         "eigenvalues (2m × 2m Jacobian at the mixed equilibrium, neutral mode removed) decide.")]
     summary = {"baseline": base.summary()}
+    analysed: dict = {}  # (attack, setting) -> analyze_ring result, reused by the long-horizon block
     from stabtools.plotting.linear import ring_attack_scan_plot
 
     for name in cfg.attacks:
@@ -471,6 +472,7 @@ def _section_mixed_ring(ctx: ReportContext) -> Section:
             rows = []
             for setting, ring in spec.rings(att):
                 res = analyze_ring(ring)
+                analysed[(name, tuple(sorted(setting.items())))] = res
                 lam = res.summary()["per_vehicle_lambda2"].get("attacked ACC")
                 rows.append((*[setting[k] for k in att.params], res.speed, lam, res.max_real_eig,
                              res.max_real_eig > base.max_real_eig, res.stable))
@@ -482,7 +484,7 @@ def _section_mixed_ring(ctx: ReportContext) -> Section:
             if spec.report.paper_comparison and set(att.params) == {"delta1", "delta2"}:
                 blocks.append(ctx.compare(f"mixed ring {name}", _type2_growth_claims(summary[name])))
     if spec.report.paper_comparison:
-        sub = _long_horizon_claims(ctx, summary)
+        sub = _long_horizon_claims(ctx, summary, analysed)
         if sub is not None:
             blocks.append(sub)
     ctx.summary["mixed_ring"] = summary
@@ -497,25 +499,27 @@ def _setting_label(setting: dict) -> str:
     return ", ".join(f"{names.get(k, k)} = {v:+.2f}" for k, v in setting.items())
 
 
-def _long_horizon_claims(ctx: ReportContext, summary: dict) -> Section | None:
+def _long_horizon_claims(ctx: ReportContext, summary: dict, analysed: dict) -> Section | None:
     """§5.2.1 / §5.3.1 and λ2's magnitude re-examined on the `simulations` settings: growth rate, long runs."""
     from stabtools.report.simsections import initial_condition
     from stabtools.studies.claims import kendall_tau, long_horizon_evidence
 
     spec = ctx.spec
     cfg, sim = spec.analyses.mixed_ring, spec.simulation
-    settings = []
+    settings, known = [], []
     for name in spec.analyses.simulations.attacks:
         att = spec.attack(name)
         if att.stochastic or set(att.params) not in ({"delta"}, {"delta1", "delta2"}):
             continue
-        settings += [(_setting_label(g), "type1" if "delta" in g else "type2", g, ring) for g, ring in
-                     spec.rings(att)]
+        for g, ring in spec.rings(att):
+            settings.append((_setting_label(g), "type1" if "delta" in g else "type2", g, ring))
+            known.append(analysed.get((name, tuple(sorted(g.items())))))
     if not settings:
         return None
     H, W = cfg.claims_duration, cfg.claims_warmup
     ev = long_horizon_evidence(settings, duration=H, warmup=W, dt=sim.dt, scheme=sim.scheme,
-                               initial=initial_condition(spec), seed=sim.seed, v_max=spec.ring.speed_limit)
+                               initial=initial_condition(spec), seed=sim.seed, v_max=spec.ring.speed_limit,
+                               analyses=known)
     sev = ev.severity()
     long_txt = [f"collision at {t:.0f} s" if np.isfinite(t) else f"no collision, spread {s:.3g} m/s"
                 for t, s in zip(ev.collision_time, ev.late_speed_std, strict=True)]

@@ -243,6 +243,7 @@ def long_horizon_evidence(
     seed: int = 0,
     v_max: float = 30.0,
     engine: str = "numba",
+    analyses: Sequence | None = None,
 ) -> LongHorizonEvidence:
     """Run every setting over a long horizon and measure it four ways (growth rate, λ2, collision, spread).
 
@@ -265,6 +266,9 @@ def long_horizon_evidence(
         Speed limit [m/s].
     engine : {"numba", "auto", "numpy"}
         Simulation engine (default the compiled kernel).
+    analyses : sequence of RingAnalysis or None, optional
+        :func:`~stabtools.linear.ring.analyze_ring` of each setting's ring where the caller has it already
+        (one entry per setting; ``None`` entries, or no sequence, are computed here).
 
     Returns
     -------
@@ -274,7 +278,8 @@ def long_horizon_evidence(
     Raises
     ------
     ParameterError
-        For no settings, an unknown attack class or a bad step, horizon, warm-up or scheme.
+        For no settings, an unknown attack class, ``analyses`` of another length, or a bad step, horizon,
+        warm-up or scheme.
     """
     check_common(dt, duration, scheme, warmup)
     if not settings:
@@ -284,9 +289,13 @@ def long_horizon_evidence(
     if bad:
         raise ParameterError(f"unknown attack class '{bad[0]}'; choose from type1, type2")
     n = len(settings)
+    known = list(analyses) if analyses is not None else [None] * n
+    if len(known) != n:
+        raise ParameterError(f"The 'analyses' parameter must hold one entry per setting ({n}). Got {len(known)} "
+                             "instead.")
     growth, lam = np.full(n, np.nan), np.full(n, np.nan)
     for i, (_, _, _, ring) in enumerate(settings):
-        res = analyze_ring(ring)
+        res = known[i] if known[i] is not None else analyze_ring(ring)
         growth[i] = res.max_real_eig
         lam[i] = res.summary()["per_vehicle_lambda2"].get("attacked ACC", np.nan)
     ctime, spread = np.full(n, np.nan), np.full(n, np.nan)
