@@ -270,7 +270,8 @@ def _batch_table(rings) -> _BatchTable:
                     if mkey is None:  # content, not identity: rings built one by one share classes
                         mkey = by_model[id(mod)] = (mod.expr, mod.param_names, mod.max_speed_param, mod.length,
                                                     mod.attack is not None)
-                    key = (mkey, veh.label, tuple(sorted(veh.params.items())))
+                    # Vehicle.params holds every parameter in model order (CarFollowingModel.resolve)
+                    key = (mkey, veh.label, tuple(veh.params.values()))
                     k = by_key.get(key)
                     if k is None:
                         k = by_key[key] = len(reps)
