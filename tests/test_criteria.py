@@ -93,3 +93,51 @@ def test_long_wave_index_homogeneous_has_sign_of_lambda2():
     for b in [(0.05, 0.1, -0.125), (0.1, 0.6, -0.2)]:
         assert np.sign(long_wave_index(*np.array([b] * 3).T)) == np.sign(lambda2(*b))
     assert string_stable(0.1, 0.6, -0.2)
+
+
+def _exact_lambda2(b1: float, b2: float, b3: float):
+    """Eq. 3.2 in exact rational arithmetic on the given floats (an independent reference)."""
+    from fractions import Fraction
+
+    f1, f2, f3 = Fraction(b1), Fraction(b2), Fraction(b3)
+    return f1 / f3**3 * (f3**2 / 2 - f2 * f3 - f1)
+
+
+@pytest.mark.parametrize("eps", [1e-3, 1e-6, 1e-9, 1e-12, 1e-13, 1e-15, 1e-30, 1e-100])
+def test_lambda2_approaching_the_rdc_boundary_beta3_to_0_minus(eps):
+    """β3 = −ε → 0⁻ (the RDC's β3 < 0 about to fail): λ2 ≈ β1²/ε³ → +∞, finite and accurate to ulps."""
+    b1, b2, b3 = 0.05, 0.10, -eps  # Table 1's k1, k2 with the attacked β3 pushed to the boundary
+    got = float(lambda2(b1, b2, b3))
+    exact = _exact_lambda2(b1, b2, b3)
+    assert got > 0 and np.isfinite(got)
+    assert abs(got - float(exact)) <= 8 * np.finfo(float).eps * abs(float(exact))
+    assert string_stable(b1, b2, b3) == False  # noqa: E712 - numpy bool
+
+
+def test_lambda2_beyond_the_float_range_and_at_the_pole():
+    # 0.05² / (1e-110)³ = 2.5e327 exceeds the float range: +inf with the right sign, no warning
+    with np.errstate(all="raise"):
+        assert lambda2(0.05, 0.1, -1e-110) == np.inf
+        # β3 = 0 exactly: the pole of eq. 3.2 (limits +∞ from β3 < 0, −∞ from β3 > 0): undefined, for either zero
+        assert np.isnan(lambda2(0.05, 0.1, 0.0)) and np.isnan(lambda2(0.05, 0.1, -0.0))
+    assert not string_stable(0.05, 0.1, 0.0)
+    # vectorised: only the zero entry is NaN
+    out = lambda2([0.05, 0.05, 0.05], [0.1, 0.1, 0.1], [-0.125, 0.0, 0.125])
+    assert np.isnan(out[1]) and out[0] == pytest.approx(0.76, rel=1e-14) and np.isfinite(out[2])
+
+
+@pytest.mark.parametrize("b1, b2, b3", [
+    (1e6, 1e3, -1e-3), (1e-8, 1e4, -1e3), (1e6, 1e-6, -1e3), (1e-10, 1e-10, -1e-10), (3e8, 2e4, -5e2),
+    (0.05, 0.1, -0.3162277660168379),  # close to λ2 = 0 (K = 2β1 + 2β2β3 − β3² ≈ 0): cancellation
+])
+def test_lambda2_stiff_parameters_within_the_forward_error_bound(b1, b2, b3):
+    """Stiff β (many orders of magnitude apart): |λ2 − exact| ≤ 8 ε |β1/β3³| (β3²/2 + |β2β3| + |β1|), the
+    rounding bound of eq. 3.2's three terms (derived from the standard model of float arithmetic)."""
+    got = float(lambda2(b1, b2, b3))
+    exact = float(_exact_lambda2(b1, b2, b3))
+    bound = 8 * np.finfo(float).eps * abs(b1 / b3**3) * (b3**2 / 2 + abs(b2 * b3) + abs(b1))
+    assert abs(got - exact) <= bound
+    # the sign is that of K (λ2 = −β1 K / (2β3³)) whenever |K| is above its own rounding level
+    k = float(instability_index(b1, b2, b3))
+    if abs(k) > 8 * np.finfo(float).eps * (2 * abs(b1) + 2 * abs(b2 * b3) + b3**2):
+        assert np.sign(got) == np.sign(k)

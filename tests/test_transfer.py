@@ -103,3 +103,39 @@ def test_control_system_norm_agrees_for_stable_G():
     g = string_transfer_function(0.05, 0.1, -0.125)
     ref = control.system_norm(g, p="inf")
     assert peak_gain(0.05, 0.1, -0.125).hinf_norm == pytest.approx(ref, rel=1e-6)
+
+
+@pytest.mark.parametrize("eps", [1e-3, 1e-6, 1e-9, 1e-12, 1e-15])
+def test_peak_gain_is_continuous_through_the_rdc_boundary(eps):
+    """β3 = −ε → 0⁻: G(s) = (β2 s + β1)/(s² + (β2 − β3)s + β1) has no pole at β3 = 0, so ‖G‖∞ tends to its
+    β3 = 0 value (no blow-up like λ2's): checked against the brute-force sweep and the β3 = 0 value."""
+    b1, b2 = 0.05, 0.10
+    near, at = peak_gain(b1, b2, -eps), peak_gain(b1, b2, 0.0)
+    assert near.hinf_norm == pytest.approx(brute_peak(b1, b2, -eps), rel=1e-8)
+    # d‖G‖∞/dβ3 is bounded (here about 23 s): the change is O(ε)
+    assert abs(near.hinf_norm - at.hinf_norm) <= 50 * eps + 1e-14
+    assert near.stable_poles and np.isfinite(near.frequency)
+
+
+@pytest.mark.parametrize("b1, b2, b3", [(1e4, 1e2, -1e-2), (1e-6, 1e-3, -1e-4), (1e2, 1e-3, -1e-6), (1.0, 30.0, -1e-3)])
+def test_peak_gain_stiff_parameters(b1, b2, b3):
+    """Stiff β: the closed-form peak agrees with an independent maximisation of the exact |G(iω)|², written
+    with x = ω² as 1 + x (K − x) / ((β1 − x)² + (β2 − β3)² x) and maximised over log x (scipy)."""
+    k = 2 * b1 + 2 * b2 * b3 - b3**2
+
+    def g2(logx):
+        x = np.exp(logx)
+        return 1 + x * (k - x) / ((b1 - x) ** 2 + (b2 - b3) ** 2 * x)
+
+    grid = np.linspace(-40, 40, 40001)
+    for _ in range(3):  # zoom in: a lightly damped resonance is narrower than the coarse grid's spacing
+        i = int(np.argmax(g2(grid)))
+        grid = np.linspace(grid[max(i - 2, 0)], grid[min(i + 2, grid.size - 1)], 4001)
+    i = int(np.argmax(g2(grid)))
+    res = minimize_scalar(lambda t: -g2(t), bounds=(grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]),
+                          method="bounded", options={"xatol": 1e-14})
+    ref = np.sqrt(max(-res.fun, 1.0))
+    pk = peak_gain(b1, b2, b3)
+    assert pk.hinf_norm == pytest.approx(ref, rel=1e-9)
+    if k > 0:
+        assert pk.frequency**2 == pytest.approx(np.exp(res.x), rel=1e-4)

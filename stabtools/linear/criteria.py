@@ -34,6 +34,15 @@ def lambda2(beta1: ArrayLike, beta2: ArrayLike, beta3: ArrayLike) -> np.ndarray:
     ``λ2 = β1/β3³ (β3²/2 − β2 β3 − β1)``; the uniform flow is string stable iff ``λ2 < 0``. [1/s]·s² units
     aside, only the sign matters.
 
+    Near the RDC boundary ``β3 → 0⁻`` (eq. 3.1), ``λ2 ≈ β1²/|β3|³ → +∞``: the value stays finite and accurate
+    to a few ulps for ``|β3|`` down to about ``1e-100`` (``|β3| = 1e-12`` gives ``≈ β1² · 1e36``) and becomes
+    ``+inf`` once ``β1²/|β3|³`` exceeds the float range.  At ``β3 = 0`` (either signed zero) eq. 3.2 has a
+    pole whose one-sided limits are ``+∞`` (``β3 < 0``) and ``−∞`` (``β3 > 0``): λ2 is NaN there (undefined,
+    neither stable nor unstable; :func:`string_stable` is False).  The rounding error is at most about
+    ``4 ε |β1/β3³| (β3²/2 + |β2 β3| + |β1|)`` (``ε`` = machine epsilon), so only close to ``λ2 = 0`` with
+    large cancelling terms (stiff parameters) is the relative error large; use :func:`instability_index`
+    (``sign λ2 = sign K`` under the RDC) for the sign there.
+
     Parameters
     ----------
     beta1 : array_like
@@ -61,8 +70,9 @@ def lambda2(beta1: ArrayLike, beta2: ArrayLike, beta3: ArrayLike) -> np.ndarray:
     array([False,  True])
     """
     b1, b2, b3 = (np.asarray(b, dtype=float) for b in (beta1, beta2, beta3))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return b1 / b3**3 * (0.5 * b3**2 - b2 * b3 - b1)
+    with np.errstate(all="ignore"):
+        out = b1 / b3**3 * (0.5 * b3**2 - b2 * b3 - b1)
+        return np.where(b3 == 0, np.nan, out)[()]  # the pole of eq. 3.2: ±∞ depending on the side (see above)
 
 
 def lambda2_expr(beta1, beta2, beta3) -> sp.Expr:
