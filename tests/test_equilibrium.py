@@ -67,3 +67,22 @@ def test_errors():
     with pytest.raises(EquilibriumError, match="at speed -1 m/s"):
         equilibrium_gap(ovrv(), -1.0)
     assert np.isnan(equilibrium_gap(idm(), [10.0, 35.0], strict=False)[1])
+
+
+def test_failed_numeric_equilibria_name_the_bracket():
+    """A transcendental law goes to the bisection; when it finds no sign change the message says where it looked.
+
+    ``f(s, 0, v) = tanh(s) − 2 − v`` < 0 for every gap and speed >= 0 (|tanh| < 1), so no equilibrium exists.
+    """
+    from stabtools.core.errors import EquilibriumError
+    from stabtools.linear.equilibrium import MAX_GAP, MAX_SPEED, equilibrium_speed
+
+    m = custom_model("tanh(s) - 2 - v", {})
+    with pytest.raises(EquilibriumError, match=rf"at speed 10 m/s \(.*bracket \[1e-09, {MAX_GAP:g}\] m\)$"):
+        equilibrium_gap(m, 10.0)
+    with pytest.raises(EquilibriumError, match=rf"at gap 30 m \(.*bracket \[0, {MAX_SPEED:g}\] m/s\)$"):
+        equilibrium_speed(m, 30.0)
+    with pytest.raises(EquilibriumError, match=r"at speed -1 m/s \(speeds must be >= 0\)$"):
+        equilibrium_gap(m, -1.0)
+    with pytest.raises(EquilibriumError, match=r"at gap 0 m \(gaps must be > 0\)$"):
+        equilibrium_speed(m, 0.0)

@@ -213,6 +213,8 @@ def equilibrium_gap(model: CarFollowingModel, speed, params: Mapping | None = No
         if model.max_speed_param is not None:
             vm = np.asarray(vmax * np.ones_like(s))[np.isnan(s)].flat[0]
             bound = f" (speeds must be >= 0 and below {model.max_speed_param} = {vm:g} m/s)"
+        if not bound and cf.func is None:  # the numeric root finder: name the bracket it searched
+            bound = f" (f(s, 0, v) has no sign change for gaps in the bracket [{1e-9:g}, {MAX_GAP:g}] m)"
         raise EquilibriumError(f"no equilibrium gap for model {model.name} at speed {bad:g} m/s{bound}")
     return s.item() if s.ndim == 0 else s
 
@@ -272,5 +274,8 @@ def equilibrium_speed(model: CarFollowingModel, gap, params: Mapping | None = No
         bad = np.asarray(s * np.ones_like(v))[np.isnan(v)].flat[0]
         why = "gaps must be > 0" if not bad > 0 else \
             "the gap is shorter than the model's jam gap, or f(s, 0, v) has no root in v >= 0"
+        if bad > 0 and cf.func is None:  # the numeric root finder: name the bracket it searched
+            top = float(np.max(np.where(np.isfinite(vmax), vmax, MAX_SPEED)))
+            why += f"; no sign change for speeds in the bracket [0, {top:g}] m/s"
         raise EquilibriumError(f"no equilibrium speed for model {model.name} at gap {bad:g} m ({why})")
     return v.item() if v.ndim == 0 else v
