@@ -33,10 +33,7 @@ COLLEAGUE_MODULES = (
 # being edited by colleagues (the numba kernel work in sim/, and bench/sim.py which times it), so they are
 # allowed here until the lead completes them.  Remove an entry once it is documented (the test fails on a
 # stale entry, so the list can only shrink).
-PENDING = {
-    "stabtools.bench.sim.benchmark",
-    "stabtools.bench.sim.python_loop",
-}
+PENDING: set[str] = set()
 
 
 def _modules():

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import resource
+import sys
 import time
 import tracemalloc
 import warnings
@@ -21,7 +22,7 @@ from stabtools.linear.ring import Ring, mixed_ring
 from stabtools.models.laws import DV, S, V
 from stabtools.sim.api import InitialCondition, initial_state, simulate
 
-__all__ = ["benchmark", "python_loop", "plain_loop"]
+__all__ = ["benchmark", "python_loop", "plain_loop", "record_memory"]
 
 
 def _math_law(model):
@@ -31,10 +32,35 @@ def _math_law(model):
 def python_loop(ring: Ring, *, duration: float, dt: float = 0.1, v_max: float = 30.0,
                 initial: InitialCondition = InitialCondition(),
                 seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Reference plain-Python forward-Euler loop (one vehicle at a time); returns final positions and speeds.
+    """Reference plain-Python forward-Euler loop (one vehicle at a time): the tests' independent simulator.
 
-    Same scheme as ``simulate(..., scheme="euler")``: ``x += v dt``, ``v = min(max(v + a dt, 0), v_max)``;
-    raises ``RuntimeError`` on a collision (gap ≤ 0).
+    Same scheme as ``simulate(..., scheme="euler")``: ``x += v dt``, ``v = min(max(v + a dt, 0), v_max)``
+    (eq. 2.1 with each vehicle's own law, lambdified with ``math`` from its sympy expression).
+
+    Parameters
+    ----------
+    ring : Ring
+        The ring.
+    duration : float
+        Horizon [s].
+    dt : float
+        Time step [s].
+    v_max : float
+        Speed limit [m/s].
+    initial : InitialCondition
+        Initial condition (:func:`~stabtools.sim.initial.initial_state`).
+    seed : int
+        Seed of the initial gap noise.
+
+    Returns
+    -------
+    positions, speeds : ndarray (m,)
+        Final positions [m] and speeds [m/s].
+
+    Raises
+    ------
+    RuntimeError
+        On a collision (gap ≤ 0).
     """
     x0, v0 = initial_state([ring], initial, seed=seed)
     x, v = x0[0].tolist(), v0[0].tolist()
@@ -64,12 +90,6 @@ def python_loop(ring: Ring, *, duration: float, dt: float = 0.1, v_max: float = 
             w = v[i] + a[i] * dt
             v[i] = 0.0 if w < 0 else (v_max if w > v_max else w)
     return np.array(x), np.array(v)
-
-
-def _timed(fn):
-    t0, c0 = time.perf_counter(), time.process_time()
-    out = fn()
-    return out, time.perf_counter() - t0, time.process_time() - c0
 
 
 def plain_loop(*, n: int = 40, length: float = 1400.0, acc_every: int = 5, duration: float = 60.0,
@@ -126,62 +146,159 @@ def plain_loop(*, n: int = 40, length: float = 1400.0, acc_every: int = 5, durat
     return n * steps / (time.perf_counter() - t0)
 
 
-def benchmark(*, batch: int = 256, single_duration: float = 600.0, batch_duration: float = 300.0,
-              python_duration: float = 60.0, setup_vehicles: int = 4000, setup_batch: int = 4096,
-              fd_settings: int = 20, fd_lengths: int = 30, fd_duration: float = 3000.0) -> dict:
+def _timed(fn):
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - t0, time.process_time() - c0
+
+
+def _say(msg: str) -> None:
+    print(f"[bench sim] {msg}", file=sys.stderr, flush=True)
+
+
+def _engines(out: dict, name: str, call) -> None:
+    """Time ``call(engine)`` on both engines; figures and the compiled/numpy ratios side by side."""
+    rate = {}
+    for eng in ("numba", "numpy"):
+        res, wall, cpu = _timed(lambda eng=eng: call(eng))
+        rate[eng] = (res.vehicle_steps / cpu, res.vehicle_steps / wall)
+        out[f"{name}.{eng}.cpu_vehicle_steps_per_s"] = rate[eng][0]
+        out[f"{name}.{eng}.vehicle_steps_per_s"] = rate[eng][1]
+        out[f"{name}.{eng}.cpu_s"] = cpu
+        out[f"{name}.{eng}.wall_s"] = wall
+    out[f"{name}.numba_vs_numpy_cpu"] = rate["numba"][0] / rate["numpy"][0]
+    out[f"{name}.numba_vs_numpy_wall"] = rate["numba"][1] / rate["numpy"][1]
+    _say(f"{name}: numba {rate['numba'][0]:.3g} veh-steps/s CPU ({out[name + '.numba_vs_numpy_cpu']:.1f}x numpy)")
+
+
+_RECORD_CHILD = """
+import json, resource, sys, tempfile, time, tracemalloc, warnings
+from stabtools.core.errors import StabilityWarning
+from stabtools.linear.ring import mixed_ring
+from stabtools.sim.api import InitialCondition, simulate
+warnings.simplefilter("ignore", StabilityWarning)
+batch, duration, every = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
+ring = mixed_ring(attack="type1", attack_params={"delta": 0.06})
+ics = [InitialCondition(gap_noise=0.5, seed=k) for k in range(batch)]
+simulate(ring, duration=1.0, engine="numba")  # load the kernel (not part of the figure)
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+with tempfile.TemporaryDirectory() as tmp:
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    res = simulate([ring] * batch, duration=duration, initial=ics, record_every=every, record_dtype="float32",
+                   record_to=tmp, engine="numba")
+    wall = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    shape = list(res.speed.shape)
+    del res
+print(json.dumps({"wall_s": wall, "traced_peak_mb": peak / 2**20, "shape": shape,
+                  "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "rss_before_mb": base / 1024}))
+"""
+
+
+def record_memory(*, batch: int = 1024, duration: float = 3000.0, every: float = 1.0) -> dict:
+    """Peak memory of a recorded batch run (``batch`` attacked 40-vehicle rings, float32, streamed to disk).
+
+    Runs in a fresh Python process so its peak resident set is the run's own.
+
+    Parameters
+    ----------
+    batch : int
+        Rings.
+    duration : float
+        Horizon [s].
+    every : float
+        Recording period [s].
+
+    Returns
+    -------
+    dict
+        ``sim.record.*``: peak RSS and traced peak [MB], wall [s], the recorded shape and the size the same
+        samples take in memory [MB].
+    """
+    import json
+    import subprocess
+
+    proc = subprocess.run([sys.executable, "-c", _RECORD_CHILD, str(batch), str(duration), str(every)],
+                          capture_output=True, text=True, check=True)
+    fig = json.loads(proc.stdout.strip().splitlines()[-1])
+    samples = math.prod(fig["shape"])
+    return {"sim.record.batch": batch, "sim.record.duration_s": duration, "sim.record.every_s": every,
+            "sim.record.wall_s": fig["wall_s"], "sim.record.peak_rss_mb": fig["max_rss_mb"],
+            "sim.record.rss_before_run_mb": fig["rss_before_mb"], "sim.record.traced_peak_mb": fig["traced_peak_mb"],
+            "sim.record.in_memory_float32_mb": 4 * samples * 4 / 2**20,
+            "sim.record.in_memory_float64_mb": 4 * samples * 8 / 2**20}
+
+
+def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 30, fd_duration: float = 3000.0,
+              record: bool = True) -> dict:
     """Measure the simulator: compiled kernel vs numpy engine in the same run; returns a flat dict.
 
-    Figures (``<engine>`` is ``numba`` or ``numpy``; wall and CPU seconds):
+    Every figure is one whole public :func:`simulate` call (setup, dt check, run, result), CPU and wall, on the
+    compiled kernel and on the numpy engine, with the ratio beside it (``<name>.numba_vs_numpy_cpu`` / ``_wall``):
 
-    * ``sim.single.<engine>.vehicle_steps_per_s``: one 40-vehicle paper ring, whole :func:`simulate` call.
-    * ``sim.batch.<engine>.vehicle_steps_per_s``: ``batch`` mixed rings with Type I attacked ACCs.
-    * ``sim.*.numba_vs_numpy``: the ratios; ``sim.python_loop.vehicle_steps_per_s``: :func:`plain_loop`.
-    * ``sim.setup.ring<m>_s``: ``simulate`` of one ``setup_vehicles``-vehicle ring for one step (setup incl.
-      the default dt check); ``sim.setup.batch<B>_s``: ``setup_batch`` rings for one step.
-    * ``sim.fd_sweep_*``: a fundamental-diagram sweep (Type II pairs × ring lengths) on the default engine,
-      with its peak traced memory.
+    * ``sim.batch<B>``: ``B`` = 1, 256, 4096 attacked paper rings (40 vehicles, Type I δ = 0.06, per-ring gap
+      noise seeds); ``sim.ring<m>``: one ring of ``m`` = 40, 400, 4000 vehicles (35 m per vehicle).
+    * ``sim.python_loop.vehicle_steps_per_s``: :func:`plain_loop`, the honest plain-Python float loop, with
+      ``sim.batch256.numba_vs_python`` and ``sim.ring40.numba_vs_python``.
+    * ``sim.setup.ring4000_s`` / ``sim.setup.batch4096_s``: one-step runs (setup incl. the default dt check).
+    * ``sim.record.*``: :func:`record_memory` (1024 rings × 3000 s recorded every 1 s, float32, streamed).
+    * ``sim.fd_sweep_*``: a fundamental-diagram sweep (Type II pairs × ring lengths) on the default engine.
+
+    Parameters
+    ----------
+    quick : bool
+        Shorter horizons, no fundamental-diagram sweep, a small recording run.
+    fd_settings, fd_lengths : int
+        Type II settings and ring lengths of the fundamental-diagram sweep (0 settings: skipped).
+    fd_duration : float
+        Its horizon [s].
+    record : bool
+        Run the recording-memory figure.
+
+    Returns
+    -------
+    dict
+        Flat figures (vehicle-steps per second, seconds, MB, ratios).
     """
     from stabtools.sim.metrics import fundamental_diagram
 
     out: dict[str, float] = {}
-    ring = mixed_ring()
+    scale = 0.1 if quick else 1.0
     attacked = mixed_ring(attack="type1", attack_params={"delta": 0.06})
-    m = ring.size
-    ic = InitialCondition(gap_noise=0.5)
-    rings = [attacked] * batch
-    ics = [InitialCondition(gap_noise=0.5, seed=k) for k in range(batch)]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", StabilityWarning)
+        _say("loading / compiling the kernels")
         for eng in ("numba", "numpy"):
-            simulate(ring, duration=1.0, engine=eng)  # compile / load the kernels once (not the simulator's speed)
-            simulate(attacked, duration=1.0, engine=eng)
-            res, wall, cpu = _timed(lambda eng=eng: simulate(ring, duration=single_duration, initial=ic, engine=eng))
-            out[f"sim.single.{eng}.vehicle_steps_per_s"] = res.vehicle_steps / wall
-            out[f"sim.single.{eng}.cpu_vehicle_steps_per_s"] = res.vehicle_steps / cpu
-            out[f"sim.single.{eng}.wall_s"] = wall
-            res, wall, cpu = _timed(lambda eng=eng: simulate(rings, duration=batch_duration, initial=ics,
-                                                             engine=eng))
-            out[f"sim.batch.{eng}.vehicle_steps_per_s"] = res.vehicle_steps / wall
-            out[f"sim.batch.{eng}.cpu_vehicle_steps_per_s"] = res.vehicle_steps / cpu
-            out[f"sim.batch.{eng}.wall_s"] = wall
-        out["sim.batch.size"] = batch
-        for area in ("single", "batch"):
-            out[f"sim.{area}.numba_vs_numpy"] = (out[f"sim.{area}.numba.vehicle_steps_per_s"]
-                                                 / out[f"sim.{area}.numpy.vehicle_steps_per_s"])
-        py = plain_loop(n=m, duration=python_duration)
+            simulate(attacked, duration=1.0, engine=eng)  # compile / load once (not the simulator's speed)
+            simulate(mixed_ring(), duration=1.0, engine=eng)
+        for batch, duration in ((1, 600.0), (256, 300.0), (4096, 30.0)):
+            ics = [InitialCondition(gap_noise=0.5, seed=k) for k in range(batch)]
+            _engines(out, f"sim.batch{batch}",
+                     lambda eng, batch=batch, duration=duration, ics=ics: simulate(
+                         [attacked] * batch, duration=duration * scale, initial=ics, engine=eng))
+        for m, duration in ((40, 600.0), (400, 300.0), (4000, 60.0)):
+            ring = mixed_ring(m, 35.0 * m)
+            _engines(out, f"sim.ring{m}", lambda eng, ring=ring, duration=duration: simulate(
+                ring, duration=duration * scale, initial=InitialCondition(gap_noise=0.5), engine=eng))
+        _say("plain Python loop")
+        py = plain_loop(n=40, duration=60.0 * scale)
         out["sim.python_loop.vehicle_steps_per_s"] = py
-        out["sim.batch.numba_vs_python"] = out["sim.batch.numba.vehicle_steps_per_s"] / py
-        out["sim.single.numba_vs_python"] = out["sim.single.numba.vehicle_steps_per_s"] / py
-
-        big = mixed_ring(setup_vehicles, 35.0 * setup_vehicles)
+        out["sim.batch256.numba_vs_python"] = out["sim.batch256.numba.vehicle_steps_per_s"] / py
+        out["sim.ring40.numba_vs_python"] = out["sim.ring40.numba.vehicle_steps_per_s"] / py
+        _say("setup")
+        big = mixed_ring(4000, 35.0 * 4000)
         _, wall, cpu = _timed(lambda: simulate(big, duration=0.1))
-        out[f"sim.setup.ring{setup_vehicles}_s"] = wall
-        out[f"sim.setup.ring{setup_vehicles}_cpu_s"] = cpu
-        _, wall, cpu = _timed(lambda: simulate([attacked] * setup_batch, duration=0.1))
-        out[f"sim.setup.batch{setup_batch}_s"] = wall
-        out[f"sim.setup.batch{setup_batch}_cpu_s"] = cpu
-
-    if fd_settings:
+        out["sim.setup.ring4000_s"], out["sim.setup.ring4000_cpu_s"] = wall, cpu
+        _, wall, cpu = _timed(lambda: simulate([attacked] * 4096, duration=0.1))
+        out["sim.setup.batch4096_s"], out["sim.setup.batch4096_cpu_s"] = wall, cpu
+    if record:
+        _say("recording memory")
+        out.update(record_memory(batch=128 if quick else 1024, duration=300.0 if quick else 3000.0))
+    if fd_settings and not quick:
+        _say("fundamental-diagram sweep")
         pairs = [(d1, d2) for d1 in (-0.3, 0.0, 0.4, 0.8) for d2 in (-0.7, -0.3, 0.0, 0.4, 0.8)][:fd_settings]
         settings = [mixed_ring(attack="type2", attack_params={"delta1": d1, "delta2": d2}) for d1, d2 in pairs]
         lengths = np.linspace(600.0, 4000.0, fd_lengths)
@@ -193,7 +310,7 @@ def benchmark(*, batch: int = 256, single_duration: float = 600.0, batch_duratio
         wall = time.perf_counter() - t0
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
-        steps = len(settings) * fd_lengths * m * round(fd_duration / 0.1)
+        steps = len(settings) * fd_lengths * 40 * round(fd_duration / 0.1)
         out["sim.fd_sweep.scenarios"] = len(settings) * fd_lengths
         out["sim.fd_sweep_peak_mb"] = peak / 2**20
         out["sim.fd_sweep_wall_s"] = wall
@@ -205,7 +322,5 @@ def benchmark(*, batch: int = 256, single_duration: float = 600.0, batch_duratio
 
 if __name__ == "__main__":  # pragma: no cover
     import json
-    import sys
 
-    kw = {"fd_duration": float(sys.argv[1])} if len(sys.argv) > 1 else {}
-    print(json.dumps(benchmark(**kw), indent=2))
+    print(json.dumps(benchmark(quick="--quick" in sys.argv), indent=2))
