@@ -13,6 +13,7 @@ May import: the standard library only (it sits below every other spec module).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import MISSING, dataclass
 
@@ -212,8 +213,10 @@ def key(
     return dataclasses.field(default=default, **kw)
 
 
+@functools.cache
 def keys(cls) -> tuple[Key, ...]:
-    """The :class:`Key` of every declared field of the dataclass ``cls``, in field order.
+    """The :class:`Key` of every declared field of the dataclass ``cls``, in field order (cached per class: the
+    spec loader asks for them once per key it reads).
 
     Parameters
     ----------
