@@ -455,7 +455,7 @@ length = 350.0
 acc_every = 2
 [[attacks]]
 name = "t1"
-class = "type1"
+attack = "type1"
 bounds = { delta = [-0.1, 0.1] }
 [analyses]
 single_vehicle = false
