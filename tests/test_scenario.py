@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from stabtools.core.errors import SpecError
-from stabtools.linear.ring import ATTACKED, mixed_ring
+from stabtools.linear.ring import ATTACKED, analyze_ring, mixed_ring
 from stabtools.models.laws import idm, ovrv
 from stabtools.report import spec_types
 from stabtools.report.spec import SpecWarning, default_spec_path, load_spec
@@ -518,3 +518,19 @@ def test_no_equilibrium_warns():
         r"the attacked ACC has no equilibrium gap",
     ):
         load(text, check=True)
+
+
+def test_attacked_model_is_built_once_per_attack_class():
+    # A fundamental-diagram batch builds a thousand rings under one attack: the attacked model (a sympy
+    # substitution) is built once per class and shared; a pickled spec (a report worker's) rebuilds it.
+    import pickle
+
+    spec = load_spec()
+    a, b = spec.attacked_model("type2-fig8"), spec.attacked_model("type2-fig4")
+    assert a is b and a is not spec.attacked_model("type1-fig6")
+    r1 = spec.ring_at("type2-fig8", {"delta1": 0.4, "delta2": -0.3}, length=1000.0)
+    assert r1.vehicles[spec.ring.attacked_indices[0]].model is a
+    copy = pickle.loads(pickle.dumps(spec))
+    assert "_attacked_models" not in copy.__dict__ and copy == spec
+    r2 = copy.ring_at("type2-fig8", {"delta1": 0.4, "delta2": -0.3}, length=1000.0)
+    assert analyze_ring(r2).max_real_eig == analyze_ring(r1).max_real_eig

@@ -179,8 +179,22 @@ class Scenario:
         Returns
         -------
         CarFollowingModel
+            Built once per attack class and spec (the sympy substitution costs ~30 ms; a fundamental-diagram
+            batch builds a thousand rings), then shared by every ring of that class.
         """
-        return attack_model(self.acc_model, self.attack(attack).attack)
+        kind = self.attack(attack).attack
+        cache = self.__dict__.get("_attacked_models")
+        if cache is None:
+            cache = {}
+            object.__setattr__(self, "_attacked_models", cache)
+        if kind not in cache:
+            cache[kind] = attack_model(self.acc_model, kind)
+        return cache[kind]
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_attacked_models", None)  # a cache: rebuilt on demand after unpickling
+        return state
 
     # -- rings ---------------------------------------------------------------------------------------------
     def ring_at(
@@ -214,7 +228,7 @@ class Scenario:
         attacked, params = None, {}
         if attack is not None:
             a = self.attack(attack)
-            attacked = attack_model(acc, a.attack)
+            attacked = self.attacked_model(a)
             if setting is None and len(a.settings) == 1:
                 setting = a.settings[0]
             params = dict(setting or {})
