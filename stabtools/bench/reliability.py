@@ -1,12 +1,19 @@
-"""Reliability bench: generated bad and odd inputs for the safe parser and every CLI subcommand.
+"""Reliability bench: generated bad and odd inputs for the safe parser, the spec loader and every CLI subcommand.
 
-Each target gets ``N`` generated cases (seeded, so a run is reproducible); a case *fails* when it
+Each target of :data:`TARGETS` gets ``N`` generated cases (seeded, so a run is reproducible); a case *fails* when it
 
 * ends in an exception other than the documented one (the parser: :class:`~stabtools.core.errors.ParseError`;
-  the CLI: anything escaping ``main``, exit code other than 0 or 2, a ``Traceback`` on stderr),
-* takes longer than :data:`HANG_SECONDS` (interrupted with ``SIGALRM`` where available),
-* exits 2 with anything but one line ``stabtools: error: ...`` on stderr, or
+  the spec loader: :class:`~stabtools.core.errors.SpecError`, one line starting with the key path; the CLI:
+  anything escaping ``main``, exit code other than 0 or 2, a ``Traceback`` on stderr),
+* uses more than :data:`HANG_SECONDS` of CPU time (or ten times as much wall time; interrupted by
+  ``SIGPROF``/``SIGALRM`` where available),
+* exits 2 with anything but one line ``stabtools: error: ...`` on stderr (``report`` may print
+  ``stabtools: warning: ...`` lines about the spec first), or
 * exits 0 with ``--json`` and prints anything but strict JSON (``NaN``/``Infinity`` are refused).
+
+Spec cases are mutated or byte-corrupted copies of the shipped specs (:func:`generate_spec`); ``report-spec``
+writes one to a file and runs ``stabtools report FILE --jobs 0``, which reads, checks and loads the spec and
+then stops at the out-of-range ``--jobs`` before any analysis.
 
 The CLI is called in process through the ``stabtools`` console-script entry point (the bench layer sits below
 the CLI layer and does not import it).  Sizes are drawn so that accepted cases finish in milliseconds and
