@@ -85,3 +85,16 @@ def test_bench_counts_hangs_tracebacks_and_bad_json():
 
     assert "non-finite" in run_case(nan_json, ["simulate", "--json"])
     assert run_case(lambda argv: print("two\nlines", file=__import__("sys").stderr) or 2, ["x"]).startswith("exit 2")
+
+
+def test_report_spec_cases_stop_after_loading_the_spec(tmp_path, capsys):
+    """The bench's report-spec target relies on ``--jobs 0`` being refused after the spec is loaded (so a valid
+    spec is loaded, then nothing runs): a shipped spec, unmutated, must end at the --jobs error."""
+    from stabtools.bench.reliability import shipped_spec_texts
+
+    spec = tmp_path / "paper.toml"
+    spec.write_text(shipped_spec_texts()["paper"], encoding="utf-8")
+    code = main(["report", str(spec), "--jobs", "0", "--out", str(tmp_path / "rep"), "--format", "md", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("stabtools: error: --jobs: must be in [1, 256]")
+    assert not (tmp_path / "rep").exists()
