@@ -4,8 +4,9 @@ Checked in the rendered page (not in our own HTML string): no raw Markdown table
 text (``document.body.innerText``), every ``<img>`` loaded (``complete`` and ``naturalWidth > 0``, read by a
 small probe script injected into a copy of the page), the screenshot decodes, and the CSS click-to-enlarge
 works: with ``#zoom-<name>`` as the target the image is ``position: fixed`` at its full resolution (or the
-window's size) over a dark backdrop.  Two pages: a small report built here (the errata section with its two
-Markdown tables, a table and a Bode figure) and the committed ``reports/paper/report.html``.
+window's size) over a dark backdrop.  Pages: a small report built here (the errata section with its two
+Markdown tables, a table and a Bode figure), the reduced paper report (the tests' shared session build) and
+the committed ``reports/paper/report.html``.
 
 Skipped when no Chromium is installed (``apt-get install -y chromium``; ``.ci/run`` installs it where apt is
 available).
@@ -138,6 +139,19 @@ def test_small_report_renders_tables_and_loads_every_image(small_report, tmp_pat
     assert found["fixed"] == [], "no figure is enlarged before a click"
     shot = _screenshot(tmp_path, small_report)
     assert shot.std() > 0.01, "the screenshot is blank"
+
+
+def test_reduced_paper_report_renders_tables_and_loads_every_image(reduced_report, tmp_path):
+    # The report this code generates (the shared session build at size="reduced"): Bode, Nyquist, region,
+    # speed-coloured space-time and the other figures, the errata tables, every comparison table.
+    from stabtools.report import write_report
+
+    page = write_report(reduced_report, tmp_path / "reduced", formats=("html",)) / "report.html"
+    found = _probe(tmp_path, page)
+    names = [f.name for f in reduced_report.figures()]
+    assert {"bode", "nyquist"} <= set(names) and any(n.startswith("spacetime-") for n in names)
+    assert found["images"] == len(names) and found["broken"] == []
+    _assert_no_raw_markdown(found["text"])
 
 
 @pytest.mark.skipif(not COMMITTED.is_file(), reason="reports/paper/report.html is not in this checkout")
