@@ -20,8 +20,10 @@ COMMITTED = ROOT / "reports" / "paper" / "summary.json"
 
 
 @pytest.fixture(scope="module")
-def reduced():
-    return build_report(size="reduced", jobs=2)
+def reduced(reduced_report):
+    # build_report(size="reduced", jobs=2), built once per test session and shared by the xdist workers
+    # (tests/conftest.py); the tests here only read it
+    return reduced_report
 
 
 @pytest.fixture(scope="module")
@@ -204,8 +206,10 @@ def _jsonable(obj):
 
 
 def test_cli_report_and_bad_spec_keeps_previous_output(tmp_path, capsys):
-    out = tmp_path / "rep"
-    assert main(["report", "--size", "reduced", "--out", str(out), "--format", "md", "--quiet"]) == 0
+    # the CLI path on the TINY spec below (the default spec's build is checked through `reduced`)
+    out, spec = tmp_path / "rep", tmp_path / "tiny.toml"
+    spec.write_text(TINY)
+    assert main(["report", str(spec), "--out", str(out), "--format", "md", "--quiet"]) == 0
     assert (out / "report.md").exists() and not (out / "report.html").exists()
     before = (out / "summary.json").read_bytes()
     bad = tmp_path / "bad.toml"
@@ -225,7 +229,9 @@ def test_packaged_errata_equals_reports_copy():
     assert packaged == (ROOT / "reports" / "paper-errata.md").read_text(encoding="utf-8")
 
 
-@pytest.mark.parametrize("name", ["calibration", "custom_acc"])
+# custom_acc is slow (CI runs it with -m slow): a second full build whose custom law compiles its own ring kernel
+# (~30 s once per cache); the default run builds the paper spec (`reduced`) and calibration through the same path.
+@pytest.mark.parametrize("name", ["calibration", pytest.param("custom_acc", marks=pytest.mark.slow)])
 def test_other_shipped_specs_build(name, tmp_path):
     rep = build_report(ROOT / "reports" / f"{name}.toml", size="reduced")
     out = write_report(rep, tmp_path / name)
@@ -296,6 +302,16 @@ def test_units_split_per_attack_and_merge_identically_for_any_jobs(tmp_path):
     assert titles.count("Space-time diagrams") == 1 and one.timings["jobs"] == 1
     sim = next(s for s in one.sections if s.title == "Space-time diagrams")
     assert sum(getattr(blk, "markdown", "").startswith("Simulation choices") for blk in sim.blocks) == 1
+    # the merged units equal one serial call of each section over the whole spec (blocks, numbers, comparisons)
+    from stabtools.report.context import ReportContext
+    from stabtools.report.simsections import SECTIONS as SIM
+
+    for name, title in (("simulations", "Space-time diagrams"), ("energy", "Energy")):
+        ctx = ReportContext(spec)
+        serial = SIM[name](ctx)
+        merged = next(s for s in one.sections if s.title == title)
+        assert merged.blocks == serial.blocks, name
+        assert json.dumps(one.summary[name], default=str) == json.dumps(ctx.summary[name], default=str)
 
 
 def test_jobs_errors_are_one_line(capsys):

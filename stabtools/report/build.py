@@ -223,13 +223,19 @@ def _run_payload(payload: tuple) -> UnitResult:
 
 
 def _merge_group(results: list[UnitResult]) -> tuple[Section, dict, list, list[str]]:
-    """One analysis from its units (in unit order): blocks concatenated (a block equal to an earlier one, such
-    as the shared choices text, kept once), summaries merged key by key, comparisons and warnings joined."""
+    """One analysis from its units (in unit order): blocks concatenated, with the preamble every per-attack part
+    repeats (the blocks before its first attack's, equal to the first part's leading blocks) kept once;
+    summaries merged key by key, comparisons and warnings joined."""
     main = [r for r in results if r.part != SENSITIVITY]
     sens = [r for r in results if r.part == SENSITIVITY]
-    blocks: list = []
-    for r in main:
-        blocks.extend(b for b in r.section.blocks if b not in blocks)
+    first_blocks = main[0].section.blocks
+    blocks: list = list(first_blocks)
+    for r in main[1:]:
+        own = r.section.blocks
+        k = 0
+        while k < min(len(own), len(first_blocks)) and own[k] == first_blocks[k]:
+            k += 1
+        blocks.extend(own[k:])
     blocks.extend(r.section for r in sens)
     first = main[0].section
     section = Section(first.title, tuple(blocks), anchor=first.anchor)
