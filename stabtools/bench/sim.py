@@ -175,6 +175,7 @@ _RECORD_CHILD = """
 import json, resource, sys, tempfile, time, tracemalloc, warnings
 from stabtools.core.errors import StabilityWarning
 from stabtools.linear.ring import mixed_ring
+from stabtools.core.limits import DEFAULT_LIMITS
 from stabtools.sim.api import InitialCondition, simulate
 warnings.simplefilter("ignore", StabilityWarning)
 batch, duration, every = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
@@ -186,7 +187,7 @@ with tempfile.TemporaryDirectory() as tmp:
     tracemalloc.start()
     t0 = time.perf_counter()
     res = simulate([ring] * batch, duration=duration, initial=ics, record_every=every, record_dtype="float32",
-                   record_to=tmp, engine="numba")
+                   record_to=tmp, engine="numba", limits=DEFAULT_LIMITS.replace(max_vehicle_steps=10**10))
     wall = time.perf_counter() - t0
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
@@ -201,7 +202,8 @@ print(json.dumps({"wall_s": wall, "traced_peak_mb": peak / 2**20, "shape": shape
 def record_memory(*, batch: int = 1024, duration: float = 3000.0, every: float = 1.0) -> dict:
     """Peak memory of a recorded batch run (``batch`` attacked 40-vehicle rings, float32, streamed to disk).
 
-    Runs in a fresh Python process so its peak resident set is the run's own.
+    Runs in a fresh Python process so its peak resident set is the run's own (the default limit of 1e9
+    vehicle-steps is raised for it: 1024 × 40 × 30,000 = 1.2e9).
 
     Parameters
     ----------
