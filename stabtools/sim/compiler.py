@@ -30,6 +30,12 @@ def _lambdified(expr: sp.Expr, symbols: tuple[sp.Symbol, ...]) -> Callable:
     return sp.lambdify(symbols, expr, modules=mods)
 
 
+@lru_cache(maxsize=8192)
+def _free_symbols(expr: sp.Expr) -> frozenset:
+    """``expr.free_symbols``, once per sub-expression (sympy walks the tree on every access)."""
+    return frozenset(expr.free_symbols)
+
+
 class _Fallback:
     """Sub-expression without a dedicated ufunc path: lambdified once, result copied into the buffer."""
 
@@ -103,7 +109,7 @@ class _Program:
         return hit
 
     def _is_const(self, expr) -> bool:
-        return not (expr.free_symbols & self.varying)
+        return not (_free_symbols(expr) & self.varying)
 
     def _make(self, expr):
         if self._is_const(expr):
@@ -259,13 +265,32 @@ def _factored(expr: sp.Expr) -> sp.Expr:
     return sp.factor_terms(expr)
 
 
+#: Which candidate of :func:`_compile_law` won, by law and everything the choice depends on (the parameter
+#: values, which parameters are scheduled): building the loser again is skipped.
+_WINNER: dict[tuple, int] = {}
+
+
 def _compile_law(expr, state, static, dynamic, out) -> _Program:
     """The cheaper (fewer per-step operations) of ``expr`` and ``factor_terms(expr)``; same law."""
-    best = None
-    for candidate in dict.fromkeys((expr, _factored(expr))):
+    candidates = tuple(dict.fromkeys((expr, _factored(expr))))
+    uniform = []
+    for sym, vals in static.items():
+        arr = np.asarray(vals, dtype=float)
+        flat = arr.reshape(-1)
+        same = flat.size and np.all(flat == flat[0])
+        uniform.append((str(sym), float(flat[0]) if same else np.ascontiguousarray(flat).tobytes()))
+    key = (expr, tuple(sorted(uniform, key=lambda u: u[0])), tuple(sorted(map(str, dynamic))),
+           tuple(sorted(map(str, state))))
+    hit = _WINNER.get(key)
+    if hit is not None:
+        return _Program(candidates[hit], state, static, dynamic, out)
+    best, won = None, 0
+    for j, candidate in enumerate(candidates):
         prog = _Program(candidate, state, static, dynamic, out)
         if best is None or len(prog.ops) < len(best.ops):
-            best = prog
+            best, won = prog, j
+    if len(_WINNER) < 4096:
+        _WINNER[key] = won
     return best
 
 

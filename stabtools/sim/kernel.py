@@ -8,10 +8,16 @@ the generated law loops inserted, written once to ``<cache>/kernels/stk_<hash>.p
 candidates, the law, clamps, Euler/ballistic update, numpy's pairwise summation for the speed statistics),
 so for correctly rounded laws it is bit-identical to the reference.
 
-Per step the kernel computes the gaps, detects collisions (freezes and parks a collided scenario exactly as
-the numpy engine), accumulates min gap, TTC histograms, window speed sums, clamp counts, the decimated speed
-statistics every ``k_stat`` steps and the recorded samples every ``k_rec`` steps (frozen scenarios included,
-inside the compiled loop).  Attack schedules stay in Python: the run is split into chunks between the steps
+Layout: ring order, each ring's vehicles contiguous and the batch outer (the engine's flat, group-sorted
+arrays are converted before the run and written back after it).  Rings are independent, so every step runs
+each ring in turn through its whole step in one pass per phase: gaps and collision check (a collided scenario
+is frozen and parked exactly as in the numpy engine, then skipped), one fused per-vehicle loop for min gap,
+relative speed, TTC histogram, window speed sum and the law (one branch per law group), the acceleration
+clamp, the decimated speed statistics every ``k_stat`` steps, the recorded samples every ``k_rec`` steps
+(into the chunk buffers of :class:`~stabtools.sim.engine._Recorder`, streamed to disk between chunks when
+``record_to`` is given), energy, and the update with the speed clamp.  Per element the floating-point
+operations and their order are the numpy engine's.  A non-finite state is reported as the numpy engine
+reports it (the lowest phase — gap, acceleration, speed — then the lowest flat slot, of that step).  Attack schedules stay in Python: the run is split into chunks between the steps
 where a schedule value changes, and the numpy engine's own code (:meth:`_Engine._apply_schedules`) sets the
 values of each chunk.
 
