@@ -17,7 +17,9 @@ clamp, the decimated speed statistics every ``k_stat`` steps, the recorded sampl
 (into the chunk buffers of :class:`~stabtools.sim.engine._Recorder`, streamed to disk between chunks when
 ``record_to`` is given), energy, and the update with the speed clamp.  Per element the floating-point
 operations and their order are the numpy engine's.  A non-finite state is reported as the numpy engine
-reports it (the lowest phase — gap, acceleration, speed — then the lowest flat slot, of that step).  Attack schedules stay in Python: the run is split into chunks between the steps
+reports it (the lowest phase — gap, acceleration, speed — then the lowest flat slot, of that step).
+
+Attack schedules stay in Python: the run is split into chunks between the steps
 where a schedule value changes, and the numpy engine's own code (:meth:`_Engine._apply_schedules`) sets the
 values of each chunk.
 
