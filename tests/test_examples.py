@@ -287,6 +287,7 @@ def test_unstructured_risk_ratios_and_growth(unstructured):
     assert 0.5 < g["attacked"]["observed"] / g["attacked"]["quasi_static"] < 1.5
 
 
+@pytest.mark.slow  # the example's second run (the `unstructured` fixture runs its main()); CI runs it with -m slow
 def test_unstructured_runs_as_a_script(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
     proc = subprocess.run(

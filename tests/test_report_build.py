@@ -229,9 +229,11 @@ def test_packaged_errata_equals_reports_copy():
     assert packaged == (ROOT / "reports" / "paper-errata.md").read_text(encoding="utf-8")
 
 
-# custom_acc is slow (CI runs it with -m slow): a second full build whose custom law compiles its own ring kernel
-# (~30 s once per cache); the default run builds the paper spec (`reduced`) and calibration through the same path.
-@pytest.mark.parametrize("name", ["calibration", pytest.param("custom_acc", marks=pytest.mark.slow)])
+# Slow (CI runs them with -m slow): each is a further full report build at reduced size (custom_acc's law also
+# compiles its own ring kernel, ~30 s once per cache); the default run checks the same build path on the paper
+# spec (`reduced`, once per session) and the TINY spec.
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["calibration", "custom_acc"])
 def test_other_shipped_specs_build(name, tmp_path):
     rep = build_report(ROOT / "reports" / f"{name}.toml", size="reduced")
     out = write_report(rep, tmp_path / name)
