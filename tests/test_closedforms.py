@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -16,6 +18,7 @@ gain = st.floats(0.01, 2.0)
 P1, P2 = cf.printed().type1, cf.printed().type2
 
 
+@cache  # lambdified once per formula, not once per hypothesis example
 def _printed(expr, *args):
     return sp.lambdify((*args, K1, K2, TAU), expr, "numpy")
 
