@@ -98,3 +98,18 @@ def test_report_spec_cases_stop_after_loading_the_spec(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("stabtools: error: --jobs: must be in [1, 256]")
     assert not (tmp_path / "rep").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    # found by the reliability bench (seed 1): Python-float overflow and a law undefined at dv = 0 were exit-1
+    # internal errors (OverflowError, KeyError 'ComplexInfinity' from lambdify)
+    (["analyze", "--model", "idm", "--gap", "1e308"], "overflows the float range"),
+    (["analyze", "--model", "idm", "--set", "v0=1e308", "--gap", "30"], "overflows the float range"),
+    (["analyze", "--expr", "((cos((1e-320))) / dv)"], "is undefined at dv = 0"),
+    (["analyze", "--expr", "log(log(1) + (tanh((dv))))", "--gap", "5"], "is undefined at dv = 0"),
+    (["regions", "--expr", "(sin(9) ** 1 / dv)", "--attack", "type1", "--n-grid", "51"], "is undefined at dv = 0"),
+])
+def test_bench_findings_are_one_line_errors(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err

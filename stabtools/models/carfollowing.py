@@ -359,7 +359,11 @@ def _compile(expr: sp.Expr, symbols: tuple[sp.Symbol, ...]) -> CompiledModel:
     mods = [{"Heaviside": _heaviside}, np]
     text = sp.sstr(expr)
     f = _guarded(sp.lambdify(args, expr, modules=mods), text, broadcast=True)
-    f0 = _guarded(sp.lambdify((S, V, *symbols), expr.subs(DV, 0), modules=mods), text, broadcast=True)
+    f0_expr = expr.subs(DV, 0)
+    if _not_real(f0_expr):  # e.g. c/dv: zoo at dv = 0, which lambdify cannot even print
+        f0 = _undefined_at_equilibrium(text, f0_expr)
+    else:
+        f0 = _guarded(sp.lambdify((S, V, *symbols), f0_expr, modules=mods), text, broadcast=True)
     undefined = [(x, b) for x, b in zip(("s", "dv", "v"), betas, strict=True) if _not_real(b)]
     if undefined:
         beta_vec = _undefined(text, *undefined[0])
@@ -386,11 +390,27 @@ def _undefined(text: str, var: str, beta: sp.Expr) -> Callable:
     return beta_vec
 
 
+def _undefined_at_equilibrium(text: str, f0: sp.Expr) -> Callable:
+    """A stand-in for ``f(s, 0, v)`` of a law undefined at Δv = 0 (``c/dv``): raises when evaluated."""
+
+    def f0_vec(*_args):
+        raise ModelError(f"model law {_short(text)} is undefined at dv = 0 ({_short(sp.sstr(f0), 40)}); "
+                         "it has no equilibrium")
+
+    return f0_vec
+
+
 def _guarded(fn: Callable, text: str, *, broadcast: bool) -> Callable:
-    """Wrap a lambdified law: complex values raise :class:`ModelError`; constants broadcast to the inputs."""
+    """Wrap a lambdified law: complex values raise :class:`ModelError`; constants broadcast to the inputs;
+    Python-float overflow or division by zero (scalar inputs) is a :class:`ModelError` too."""
 
     def call(*args):
-        return _real_output(fn(*args), args, text, broadcast)
+        try:
+            out = fn(*args)
+        except (OverflowError, ZeroDivisionError) as exc:
+            what = "overflows the float range" if isinstance(exc, OverflowError) else "divides by zero"
+            raise ModelError(f"model law {_short(text)} {what} at the evaluated state") from None
+        return _real_output(out, args, text, broadcast)
 
     call.__wrapped__ = fn
     return call
