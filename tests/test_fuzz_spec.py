@@ -156,3 +156,23 @@ def test_every_single_byte_truncation_point_sample(name):
     for cut in range(0, len(text), max(1, len(text) // 15)):
         failure = check_spec_case(text[:cut] + "\n")
         assert failure is None, f"{name} cut at {cut}: {failure}"
+
+
+@pytest.mark.parametrize("where, value, message", [
+    # found by the reliability bench (seed 1): both expanded in Python loops for minutes before any check
+    (("ring", "vehicles"), 3_000_000_000_000, r"^ring\.vehicles: must be <= 100000 \(the max_vehicles limit\)"),
+    (("attacks", 0, "delta"), {"start": 0, "stop": 1, "num": 100_000_000},
+     r"^attacks\[0\]\.delta: expands to 100000000 values; at most 100000$"),
+])
+def test_huge_sizes_are_refused_before_expansion(where, value, message):
+    import time
+
+    data = tomllib.loads(TEXTS["custom_acc"])
+    node = data
+    for k in where[:-1]:
+        node = node[k]
+    node[where[-1]] = value
+    t0 = time.process_time()
+    with pytest.raises(SpecError, match=message):
+        _load(to_toml(data))
+    assert time.process_time() - t0 < 5.0  # CPU seconds: refused, not expanded

@@ -291,6 +291,8 @@ def _range(data, path: str) -> tuple[float, ...]:
         raise _error(path, "give exactly one of 'step' or 'num'")
     if t.has("num"):
         num = t.int("num", ge=1)
+        if num > 100_000:  # as for step ranges below: refused before anything is expanded
+            raise _error(path, f"expands to {num} values; at most 100000")
         if num > 1 and not stop > start:
             raise _error(t.sub("stop"), f"must be > {_num(start)} (start). Got {_num(stop)} instead.")
         return tuple(float(x) for x in np.round(np.linspace(start, stop, num), _ROUND))

@@ -170,6 +170,11 @@ def _resolve_model(name: str, path: str, models: dict) -> str:
 
 def _ring(t: _Table, models: dict) -> RingSpec:
     vehicles = t.read(RingSpec, "vehicles")
+    from stabtools.core.limits import DEFAULT_LIMITS
+
+    if vehicles > DEFAULT_LIMITS.max_vehicles:  # before the per-vehicle loops below (3e12 vehicles hung here)
+        raise _error(t.sub("vehicles"), f"must be <= {DEFAULT_LIMITS.max_vehicles} (the max_vehicles limit). "
+                                        f"Got {vehicles} instead.")
     length = t.read(RingSpec, "length")
     hdv = _resolve_model(t.read(RingSpec, "hdv"), t.sub("hdv"), models)
     acc = _resolve_model(t.read(RingSpec, "acc"), t.sub("acc"), models)
