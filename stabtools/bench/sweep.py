@@ -77,7 +77,8 @@ def large(*, scenarios: int = 100_000, duration: float = 1800.0, workers: int = 
     -------
     dict
         ``sweep_large.scenarios``, ``.wall_s``, ``.cpu_s`` (this process and its finished workers),
-        ``.scenarios_per_s``, ``.vehicle_steps_per_s`` (wall), ``.collided`` (rows whose ring collided) and
+        ``.scenarios_per_s``, ``.vehicle_steps_per_s`` (wall, the full horizon of every scenario),
+        ``.live_vehicle_steps_per_s`` (only the steps before a collision), ``.collided`` (rows whose ring collided) and
         ``.extrapolated_100k_wall_s`` (the wall time of 100,000 scenarios at the measured rate).
     """
     import resource
@@ -99,10 +100,14 @@ def large(*, scenarios: int = 100_000, duration: float = 1800.0, workers: int = 
     wall, cpu_s = time.perf_counter() - t0, cpu() - c0
     steps = n * BASE["vehicles"] * (round(duration / 0.1) + 1)
     collided = sum(1 for r in res.rows if r.get("collided"))
+    # steps actually simulated: a collided ring is frozen (and skipped) after its collision step
+    live = sum(BASE["vehicles"] * (round((r["collision_time"] if r.get("collided") else duration) / 0.1) + 1)
+               for r in res.rows)
     return {"sweep_large.scenarios": n, "sweep_large.duration_s": duration, "sweep_large.workers": workers,
             "sweep_large.batch_size": batch_size, "sweep_large.wall_s": wall, "sweep_large.cpu_s": cpu_s,
             "sweep_large.scenarios_per_s": n / wall, "sweep_large.vehicle_steps_per_s": steps / wall,
-            "sweep_large.collided": collided, "sweep_large.extrapolated_100k_wall_s": 100_000 * wall / n}
+            "sweep_large.collided": collided, "sweep_large.live_vehicle_steps_per_s": live / wall,
+            "sweep_large.extrapolated_100k_wall_s": 100_000 * wall / n}
 
 
 if __name__ == "__main__":  # pragma: no cover
