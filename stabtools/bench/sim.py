@@ -181,8 +181,17 @@ warnings.simplefilter("ignore", StabilityWarning)
 batch, duration, every = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
 ring = mixed_ring(attack="type1", attack_params={"delta": 0.06})
 ics = [InitialCondition(gap_noise=0.5, seed=k) for k in range(batch)]
+def hwm_mb():  # this process's own peak RSS (VmHWM restarts at exec; ru_maxrss keeps the parent's)
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 simulate(ring, duration=1.0, engine="numba")  # load the kernel (not part of the figure)
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+base = hwm_mb()
 with tempfile.TemporaryDirectory() as tmp:
     tracemalloc.start()
     t0 = time.perf_counter()
@@ -193,9 +202,8 @@ with tempfile.TemporaryDirectory() as tmp:
     tracemalloc.stop()
     shape = list(res.speed.shape)
     del res
-print(json.dumps({"wall_s": wall, "traced_peak_mb": peak / 2**20, "shape": shape,
-                  "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                  "rss_before_mb": base / 1024}))
+print(json.dumps({"wall_s": wall, "traced_peak_mb": peak / 2**20, "shape": shape, "max_rss_mb": hwm_mb(),
+                  "rss_before_mb": base}))
 """
 
 
@@ -217,8 +225,8 @@ def record_memory(*, batch: int = 1024, duration: float = 3000.0, every: float =
     Returns
     -------
     dict
-        ``sim.record.*``: peak RSS and traced peak [MB], wall [s], the recorded shape and the size the same
-        samples take in memory [MB].
+        ``sim.record.*``: peak RSS of the process (``VmHWM``; ``rss_before_run_mb`` once the kernel is loaded)
+        and traced peak [MB], wall [s], and the size the same samples take in memory [MB].
     """
     import json
     import subprocess
