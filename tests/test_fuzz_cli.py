@@ -87,17 +87,23 @@ def test_bench_counts_hangs_tracebacks_and_bad_json():
     assert run_case(lambda argv: print("two\nlines", file=__import__("sys").stderr) or 2, ["x"]).startswith("exit 2")
 
 
-def test_report_spec_cases_stop_after_loading_the_spec(tmp_path, capsys):
-    """The bench's report-spec target relies on ``--jobs 0`` being refused after the spec is loaded (so a valid
-    spec is loaded, then nothing runs): a shipped spec, unmutated, must end at the --jobs error."""
-    from stabtools.bench.reliability import shipped_spec_texts
+def test_report_spec_cases_load_the_spec_and_stop_before_the_build(tmp_path):
+    """The bench's report-spec target: a valid shipped spec is loaded (accepted, nothing written), a corrupted one
+    is refused with its one SpecError line, and the stop is removed afterwards."""
+    import stabtools
+    from stabtools.bench.reliability import _OUTCOME, _check, shipped_spec_texts
 
-    spec = tmp_path / "paper.toml"
-    spec.write_text(shipped_spec_texts()["paper"], encoding="utf-8")
-    code = main(["report", str(spec), "--jobs", "0", "--out", str(tmp_path / "rep"), "--format", "md", "--quiet"])
-    err = capsys.readouterr().err
-    assert code == 2 and err.startswith("stabtools: error: --jobs: must be in [1, 256]")
+    good, bad = tmp_path / "paper.toml", tmp_path / "bad.toml"
+    good.write_text(shipped_spec_texts()["paper"], encoding="utf-8")
+    bad.write_text("[ring]\nvehicles = 'forty'\n", encoding="utf-8")
+    argv = ["report", str(good), "--out", str(tmp_path / "rep"), "--format", "md", "--quiet"]
+    _OUTCOME.update(accepted=False, stderr="")
+    assert _check("report-spec", main, argv) is None and _OUTCOME["accepted"]
     assert not (tmp_path / "rep").exists()
+    _OUTCOME.update(accepted=False, stderr="")
+    assert _check("report-spec", main, [argv[0], str(bad), *argv[2:]]) is None and not _OUTCOME["accepted"]
+    assert "ring.vehicles: must be an integer" in _OUTCOME["stderr"]
+    assert stabtools.build_report.__module__ == "stabtools.report.build"
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -12,8 +12,8 @@ Each target of :data:`TARGETS` gets ``N`` generated cases (seeded, so a run is r
 * exits 0 with ``--json`` and prints anything but strict JSON (``NaN``/``Infinity`` are refused).
 
 Spec cases are mutated or byte-corrupted copies of the shipped specs (:func:`generate_spec`); ``report-spec``
-writes one to a file and runs ``stabtools report FILE --jobs 0``, which reads, checks and loads the spec and
-then stops at the out-of-range ``--jobs`` before any analysis.
+writes one to a file and runs ``stabtools report FILE`` with ``stabtools.build_report`` replaced by a stop, so
+the spec is read, checked and loaded (warnings printed) and nothing is analysed.
 
 The CLI is called in process through the ``stabtools`` console-script entry point (the bench layer sits below
 the CLI layer and does not import it).  Sizes are drawn so that accepted cases finish in milliseconds and
@@ -57,6 +57,31 @@ _ODD = ["", " ", "(", ")", "((", "s +", "lambda: 1", "[s]", "{s: 1}", "'abc'", "
 
 class _Hang(BaseException):
     pass
+
+
+class _SpecLoaded(BaseException):
+    """Raised instead of building the report in a report-spec case (a BaseException: the CLI lets it through)."""
+
+
+@contextlib.contextmanager
+def _stop_before_build():
+    """``stabtools.build_report`` replaced by a stop: ``stabtools report`` reads, checks and loads the spec, then
+    stops where the analyses would start (whatever order the CLI checks its options in)."""
+    import stabtools
+
+    def stop(*args, **kwargs):
+        raise _SpecLoaded()
+
+    missing = object()
+    saved = stabtools.__dict__.get("build_report", missing)
+    stabtools.build_report = stop
+    try:
+        yield
+    finally:
+        if saved is missing:
+            del stabtools.build_report
+        else:
+            stabtools.build_report = saved
 
 
 @contextlib.contextmanager
@@ -593,8 +618,8 @@ def check_spec_case(text: str) -> str | None:
 
 
 def report_spec_argv(rng: random.Random, workdir: str, index: int) -> list[str]:
-    """``stabtools report <mutated spec file> --jobs 0 ...``: the spec is read, checked and loaded, then the
-    out-of-range ``--jobs`` (checked after the spec) stops the run before any analysis.
+    """``stabtools report <mutated spec file> ...``: run by :func:`run_target` with ``build_report`` replaced by a
+    stop, so the spec is read, checked and loaded and nothing is analysed or written.
 
     Parameters
     ----------
@@ -619,7 +644,7 @@ def report_spec_argv(rng: random.Random, workdir: str, index: int) -> list[str]:
     path = os.path.join(workdir, f"spec-{index % 8}.toml")
     with open(path, "wb") as fh:
         fh.write(data)
-    argv = ["report", path, "--jobs", "0", "--out", os.path.join(workdir, "rep"), "--format", "md", "--quiet"]
+    argv = ["report", path, "--out", os.path.join(workdir, "rep"), "--format", "md", "--quiet"]
     if rng.random() < 0.2:
         argv += ["--size", rng.choice(["paper", "reduced", "tiny", ""])]
     return argv, what
@@ -687,6 +712,9 @@ def run_case(main: Callable[[list[str]], int], argv: list[str], *, warnings_allo
             code = main(argv)
     except _Hang:
         raise
+    except _SpecLoaded:  # a report-spec case whose spec loaded: the report would be built now
+        _OUTCOME["accepted"] = True
+        return None if "Traceback" not in err.getvalue() else "traceback on stderr"
     except BaseException as exc:  # noqa: BLE001
         return f"escaped {type(exc).__name__}: {str(exc)[:120]}"
     stdout, stderr = out.getvalue(), err.getvalue()
@@ -777,8 +805,6 @@ def run_target(target: str, n: int, *, seed: int = 0, main: Callable | None = No
                 stats["hangs"] += 1
             cpu, wall = time.process_time() - c0, time.perf_counter() - t0
             stats["cases"] += 1
-            if target == "report-spec":  # the spec loaded: only the --jobs 0 put after it stopped the run
-                _OUTCOME["accepted"] = "stabtools: error: --jobs:" in _OUTCOME.get("stderr", "")
             stats["accepted"] += bool(_OUTCOME["accepted"] and failure is None)
             if cpu > stats["slowest_s"]:
                 stats["slowest_s"], stats["slowest_wall_s"], stats["slowest_case"] = cpu, wall, shown[:200]
@@ -818,7 +844,10 @@ def _check(target: str, main, case) -> str | None:
         return check_parser_case(case)
     if target == "spec":
         return check_spec_case(case)
-    return run_case(main, case, warnings_allowed=target == "report-spec")
+    if target != "report-spec":
+        return run_case(main, case)
+    with _stop_before_build():
+        return run_case(main, case, warnings_allowed=True)
 
 
 def benchmark(*, quick: bool = False, cases: int | None = None, targets=TARGETS) -> dict:
