@@ -119,3 +119,10 @@ def test_bench_findings_are_one_line_errors(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+def test_record_period_beyond_any_run_records_only_the_start(capsys):
+    """Found by the reliability bench: --record-every 1e39 overflowed int64 (an internal error, exit 1)."""
+    argv = ["simulate", "--vehicles", "5", "--length", "200", "--duration", "2", "--dt", "0.5", "--record-every",
+            "1" * 40, "--json"]
+    assert run_case(main, argv) is None

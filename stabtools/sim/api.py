@@ -119,7 +119,8 @@ def _stride(value: float, dt: float, name: str) -> int:
     """Steps between decimated samples: ``max(1, round(value/dt))`` (the actual period is stride × dt)."""
     if not (math.isfinite(value) and value > 0):
         raise ParameterError(f"The '{name}' parameter must be > 0. Got {value!r} instead.")
-    return max(1, round(value / dt))
+    # capped at 2**53 steps: a period beyond any run records only t = 0 either way (1e39 overflowed int64)
+    return int(min(max(1, round(value / dt)), 2**53))
 
 
 def _steps(value: float, dt: float, name: str) -> int:
