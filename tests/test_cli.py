@@ -113,3 +113,13 @@ def test_analyze_loads_only_what_it_uses():
     code, lambda2, loaded = json.loads(proc.stdout)
     # λ2 of OVRV at Table 1 parameters, v = 15 m/s: eq. 3.17 gives 19/25 (as in the first test)
     assert code == 0 and lambda2 == pytest.approx(0.76) and loaded == []
+
+
+def test_analyze_json_names_beta3_when_lambda2_is_undefined(capsys):
+    # f = s - 10 + dv has f_v = beta3 = 0 (hand derivative), so eq. 3.2's 1/beta3**3 is undefined: lambda2 is null
+    # and its reason names beta3 (a model with beta1 = 0 but beta3 != 0 has the finite lambda2 = 0 instead).
+    assert main(["analyze", "--expr", "s - 10 + dv", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["beta"] == [1.0, 1.0, 0.0]
+    assert out["lambda2"] is None
+    assert "beta3 = 0" in out["lambda2_reason"]

@@ -78,9 +78,9 @@ def run(args) -> int:
     # a negative --speed or a gap <= 0 is refused by the equilibrium solvers, with the API's message
     out = analyze(model_from_args(args, limits), args.speed, args.gap)
     if args.json:
-        beta1 = out["beta"][0]
+        beta3 = out["beta"][2]
         print_json(out,
-                   lambda2="beta1 = 0 at this equilibrium: eq. 3.2 divides by beta1" if beta1 == 0
+                   lambda2="beta3 = 0 at this equilibrium: eq. 3.2 divides by beta3**3" if beta3 == 0
                    else "not finite at this equilibrium",
                    hinf_norm="the string transfer function G(s) is unbounded (a pole on or right of the "
                              "imaginary axis, or beta1 = 0)",
