@@ -148,6 +148,11 @@ def test_auto_compiles_a_new_kernel_only_for_large_runs(monkeypatch):
     big = simulate(rings, duration=10.0, engine="auto", check_dt=False)
     assert big.engine == "numba"
     monkeypatch.setattr(api, "AUTO_COMPILE_WORK", 2e8)
+    # many steps of a small ring: numpy's per-step overhead, not the vehicle-steps, decides (10 s / 0.1 s = 100
+    # steps here; the threshold lowered to 50 steps stands in for 3e5)
+    monkeypatch.setattr(api, "AUTO_COMPILE_STEPS", 50)
+    assert simulate(rings, duration=10.0, engine="auto", check_dt=False).engine == "numba"
+    monkeypatch.setattr(api, "AUTO_COMPILE_STEPS", 3e5)
     monkeypatch.setattr(api, "kernel_is_compiled", lambda laws: True)
     assert simulate(rings, duration=10.0, engine="auto", check_dt=False).engine == "numba"
 

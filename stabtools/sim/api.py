@@ -202,7 +202,7 @@ def simulate(
         operation is correctly rounded (then the kernel is bit-identical to the numpy engine); otherwise
         numpy, with the reason in :attr:`SimulationResult.engine_note`.  A :class:`CallableSchedule` always
         runs numpy under ``"auto"``, and so does a run of fewer than :data:`AUTO_COMPILE_WORK` vehicle-steps
-        whose kernel is not compiled yet (numba compiles a kernel once per set of laws, ~30 s, cached on disk).
+        and fewer than :data:`AUTO_COMPILE_STEPS` steps whose kernel is not compiled yet (numba compiles a kernel once per set of laws, ~30 s, cached on disk).
     record_dtype : {"float64", "float32"}
         dtype of the recorded trajectories (``float32`` halves their memory; the run itself is float64).
     record_to : str or os.PathLike or None
@@ -311,7 +311,7 @@ def simulate(
                           f"Re(lambda)/"
                           "|lambda|^2)", StabilityWarning, stacklevel=2)
     eng = _Engine(rings, schedules, thr, seed, table=table)
-    loop, used, note = _choose_engine(eng, engine, work=float(sum(r.size for r in rings)) * n_steps)
+    loop, used, note = _choose_engine(eng, engine, work=float(sum(r.size for r in rings)) * n_steps, steps=n_steps)
     return eng.run(x0, v0, dt=dt, n_steps=n_steps, scheme=scheme, v_max=float(v_max),
                    accel_bounds=accel_bounds, k_rec=k_rec, k_stat=k_stat, warmup=warmup, window=window,
                    dt_bound=dt_bound, record_dtype=record_dtype, loop=loop, engine=used, engine_note=note,
@@ -322,9 +322,13 @@ def simulate(
 #: laws, cached on disk) is compiled only for runs of at least this many vehicle-steps; smaller runs take the
 #: numpy engine (which does 2e5–1e7 vehicle-steps/s) and say so in ``engine_note``.
 AUTO_COMPILE_WORK = 2e8
+#: ... or of at least this many time steps, whatever the batch: numpy pays ~50–150 µs of call overhead per
+#: step, so 3e5 steps cost it 15–45 s even for one small ring, about what compiling the kernel costs once
+#: (e.g. ``duration=1, dt=1e-6``: 1e6 steps, ~50 s on numpy; found by the reliability bench).
+AUTO_COMPILE_STEPS = 3e5
 
 
-def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0):
+def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0, steps: float = 0.0):
     """``(loop, engine name, note)`` for the requested engine (see :func:`simulate`)."""
     if engine == "numpy":
         return None, "numpy", ""
@@ -334,9 +338,11 @@ def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0):
             raise KernelUnavailable(f"the law uses {', '.join(laws.inexact_ops)}, which the compiled kernel "
                                     "evaluates with the C library (may differ from numpy in the last bit); "
                                     "pass engine='numba' to use it anyway")
-        if engine == "auto" and work < AUTO_COMPILE_WORK and not kernel_is_compiled(laws):
+        small = work < AUTO_COMPILE_WORK and steps < AUTO_COMPILE_STEPS
+        if engine == "auto" and small and not kernel_is_compiled(laws):
             raise KernelUnavailable(f"the kernel for these laws is not compiled yet and this run "
-                                    f"({work:.3g} vehicle-steps) is too small to pay for compiling it; "
+                                    f"({work:.3g} vehicle-steps, {steps:.3g} steps) is too small to pay for "
+                                    "compiling it; "
                                     "engine='numba' compiles it (once, cached on disk)")
         return numba_loop(laws), "numba", ""
     except KernelUnavailable as exc:
