@@ -152,4 +152,5 @@ def test_check_fails_on_an_undocumented_function():
     mod.__all__ = ["undocumented"]
     undocumented.__module__ = "fake"
     mod.undocumented = undocumented
-    assert [k for k, _ in public_callables([mod])] == ["fake.test_check_fails_on_an_undocumented_function.<locals>.undocumented"]
+    expected = "fake.test_check_fails_on_an_undocumented_function.<locals>.undocumented"
+    assert [k for k, _ in public_callables([mod])] == [expected]

@@ -65,8 +65,8 @@ def test_pyproject_ships_the_data_and_metadata():
 
 def test_classifiers_are_valid_and_urls_are_real():
     # Every classifier must be one PyPI accepts (the trove-classifiers package is PyPI's own list); the Python
-    # versions listed include the one running these tests (CI's) and respect requires-python; project URLs, if any, must be web
-    # addresses (the project has none: no public repository or documentation site; see pyproject.toml).
+    # versions listed include the one running these tests (CI's) and respect requires-python; project URLs, if
+    # any, must be web addresses (the project has none: no public repository or documentation site; see pyproject.toml).
     import tomllib
 
     trove = pytest.importorskip("trove_classifiers", reason="trove-classifiers (test extra) is not installed")

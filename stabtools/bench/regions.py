@@ -12,17 +12,18 @@ __all__ = ["benchmark"]
 def benchmark() -> dict:
     """Timings [s] of the region computations.
 
-    Keys
-    ----
-    ``regions.lambda2_grid_1000x1000_s``: a 1000×1000 λ̂2 grid of the Type II attacked OVRV (target ≤ 1 s);
-    ``regions.lambda2_grid_1000x1000_idm_s``: the same for IDM used as the ACC law;
-    ``regions.type1_region_ovrv_s`` / ``regions.type2_region_ovrv_s``: one exact Type I interval set
-    (2001-point bracketing grid) / one refined Type II boundary (201² grid), destabilising, at 15 m/s.
-
     Returns
     -------
     dict
         Flat ``regions.*`` timings [s].
+
+    Notes
+    -----
+    Keys of the returned dict:
+    ``regions.lambda2_grid_1000x1000_s``: a 1000×1000 λ̂2 grid of the Type II attacked OVRV (target ≤ 1 s);
+    ``regions.lambda2_grid_1000x1000_idm_s``: the same for IDM used as the ACC law;
+    ``regions.type1_region_ovrv_s`` / ``regions.type2_region_ovrv_s``: one exact Type I interval set
+    (2001-point bracketing grid) / one refined Type II boundary (201² grid), destabilising, at 15 m/s.
     """
     from stabtools.models.laws import idm, ovrv
     from stabtools.regions.sets import attacked_lambda2_grid, type1_region, type2_region

@@ -590,7 +590,7 @@ def check_spec_case(text: str) -> str | None:
     -------
     str or None
         The failure: an exception other than :class:`~stabtools.core.errors.SpecError`, a message of more than
-        one line or without a ``<field>: `` prefix, or a result that is not a Scenario.
+        one line or without a ``<field>:`` prefix, or a result that is not a Scenario.
     """
     import warnings
 

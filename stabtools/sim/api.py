@@ -202,7 +202,8 @@ def simulate(
         operation is correctly rounded (then the kernel is bit-identical to the numpy engine); otherwise
         numpy, with the reason in :attr:`SimulationResult.engine_note`.  A :class:`CallableSchedule` always
         runs numpy under ``"auto"``, and so does a run of fewer than :data:`AUTO_COMPILE_WORK` vehicle-steps
-        and fewer than :data:`AUTO_COMPILE_STEPS` steps whose kernel is not compiled yet (numba compiles a kernel once per set of laws, ~30 s, cached on disk).
+        and fewer than :data:`AUTO_COMPILE_STEPS` steps whose kernel is not compiled yet (numba compiles a
+        kernel once per set of laws, ~30 s, cached on disk).
     record_dtype : {"float64", "float32"}
         dtype of the recorded trajectories (``float32`` halves their memory; the run itself is float64).
     record_to : str or os.PathLike or None
