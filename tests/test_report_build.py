@@ -340,3 +340,16 @@ def test_dask_local_cluster_gives_the_same_report(tmp_path):
     a = write_report(build_report(spec, jobs=1), tmp_path / "a", formats=("md",))
     b = write_report(build_report(spec, dask_local=2), tmp_path / "b", formats=("md",))
     assert (a / "summary.json").read_bytes() == (b / "summary.json").read_bytes()
+
+
+def test_packaged_spec_source_does_not_depend_on_the_install_path(tmp_path):
+    # summary.json's meta.spec names a packaged spec relative to the package (a wheel in site-packages and an
+    # editable checkout write the same text); any other file keeps its own path.
+    from importlib.resources import files
+
+    from stabtools.report.build import _source_label
+
+    packaged = str(files("stabtools") / "data" / "paper.toml")
+    assert _source_label(packaged) == "stabtools/data/paper.toml"
+    other = tmp_path / "mine.toml"
+    assert _source_label(str(other)) == str(other)

@@ -395,10 +395,22 @@ def build_report(spec: Scenario | str | Path | None = None, *, size: str | None 
     ctx.timings["total"] = time.perf_counter() - t_start
     timings = {"analyses_s": dict(ctx.timings), "analyses_cpu_s": cpu, "solve_time_s": _pop_wall_clock(ctx.summary),
                "jobs": jobs}
-    meta = {"stabtools": __version__, "spec": spec.source, "size": spec.size,
+    meta = {"stabtools": __version__, "spec": _source_label(spec.source), "size": spec.size,
             "numpy": np.__version__, "analyses": todo}
     return Report(spec.report.title, tuple(sections), ctx.summary, spec.report.description, meta, timings,
                   dict(ctx.files))
+
+
+def _source_label(source):
+    """A packaged spec as ``stabtools/data/<name>`` (the same wherever stabtools is installed, so
+    ``summary.json`` does not depend on the install path); any other source unchanged."""
+    if not isinstance(source, str | Path):
+        return source
+    package = Path(__file__).resolve().parents[1]
+    try:
+        return "stabtools/" + Path(source).resolve().relative_to(package).as_posix()
+    except (ValueError, OSError):
+        return str(source)
 
 
 #: Keys of wall-clock values inside result summaries (moved to ``timings.json``).
