@@ -95,7 +95,8 @@ def test_strict_json_with_reasons(capsys):
     code, out, _ = run(["analyze", "--expr=0", "--json"], capsys)
     assert code == 0
     d = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-finite constant {c}"))
-    assert d["lambda2"] is None and "beta1 = 0" in d["lambda2_reason"]
+    # f = 0: every partial derivative is 0, and eq. 3.2 divides by beta3**3 (the reason names beta3)
+    assert d["lambda2"] is None and "beta3 = 0" in d["lambda2_reason"]
     assert "nan" not in out.lower().replace("nan)", "")  # no "nan" strings
     code, out, _ = run(["analyze", "--model", "ovm", "--gap", "1e6", "--json"], capsys)
     d = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-finite constant {c}"))

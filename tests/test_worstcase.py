@@ -427,7 +427,7 @@ def test_non_converged_solves_are_flagged_unverified(one_iteration):
         stealth = stealthiest_attack(ovrv(), "type1", 15.0, {"delta": (-0.5, 0.5)}, target=1.0)
     assert not stealth.verified and UNVERIFIED in stealth.message
     with pytest.warns(ConvergenceWarning, match="unverified"):
-        tr = trace_boundary(ovrv(), "type2", 15.0, {"delta1": (-0.3, 0.8), "delta2": (-0.7, 0.8)}, n_points=5)
+        tr = trace_boundary(ovrv(), "type2", 15.0, {"delta1": (-0.3, 0.8), "delta2": (-0.7, 0.8)}, n_grid=5)
     assert not tr.verified and "failed" in tr.status
     with pytest.warns(ConvergenceWarning, match="unverified"):
         budget = minimal_budget(idm(), "type1", [15.0])
