@@ -85,3 +85,15 @@ def test_ovm_type1_is_fast_and_empty(capsys, monkeypatch):
     # No attack meets the RDC margin (β2 = 0), so the casadi problems are infeasible and say so.
     for key in ("worst_case", "worst_case_hinf", "stealthiest"):
         assert d[key]["status"] == "infeasible" and d[key]["delta"] == {}
+
+
+@pytest.mark.parametrize("expr, attack, needle", [
+    # found by the reliability bench (regions target, seed 2): a law whose attacked form simplifies to an
+    # accumulation bound, and a constant beyond the double range reaching the casadi translation
+    ("atan(1 + 1e-320 - 9 / -(0.0) - cosh(dv))", "type1", "undefined"),
+    ("cosh(-(1e308))", "combined", "non-finite number"),
+])
+def test_undefined_or_overflowing_laws_are_one_line_errors(expr, attack, needle, capsys):
+    assert main(["regions", "--expr", expr, "--attack", attack]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and len(err) < 300

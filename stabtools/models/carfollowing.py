@@ -358,6 +358,9 @@ def _compile(expr: sp.Expr, symbols: tuple[sp.Symbol, ...]) -> CompiledModel:
     # numpy.f2py, numpy.testing, ... (≈ 0.2 s of every process start); the generated code is the same
     mods = [{"Heaviside": _heaviside}, np]
     text = sp.sstr(expr)
+    if expr.has(sp.AccumBounds):  # e.g. atan(zoo + ...) after simplification: a set of values, not a number
+        raise ModelError(f"model law {_short(text)} is undefined (an accumulation bound, not a number): a model "
+                         "law must be real and finite")
     f = _guarded(sp.lambdify(args, expr, modules=mods), text, broadcast=True)
     f0_expr = expr.subs(DV, 0)
     if _not_real(f0_expr):  # e.g. c/dv: zoo at dv = 0, which lambdify cannot even print

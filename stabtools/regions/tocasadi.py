@@ -58,7 +58,12 @@ def _number(expr: sp.Basic) -> float:
     except TypeError:
         value = math.nan
     if not math.isfinite(value):
-        raise ParameterError(f"cannot translate the non-finite number {expr} to casadi")
+        try:
+            shown = sp.sstr(expr)
+            shown = shown if len(shown) <= 40 else shown[:24] + "..." + shown[-12:]
+        except (ArithmeticError, ValueError):  # a Float beyond the double range cannot even be printed
+            shown = "(beyond the double range)"
+        raise ParameterError(f"cannot translate the non-finite number {shown} to casadi")
     return value
 
 
