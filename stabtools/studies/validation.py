@@ -60,8 +60,7 @@ import numpy as np
 from stabtools.core.display import html_table
 from stabtools.core.errors import ParameterError
 from stabtools.core.jsonio import jsonable
-from stabtools.core.roots import brent
-from stabtools.linear.ring import Ring, analyze_ring, mixed_ring
+from stabtools.linear.ring import Ring, analyze_ring
 from stabtools.sim.api import SCHEMES, InitialCondition, SimulationResult, simulate
 from stabtools.sim.initial import initial_state
 from stabtools.sim.metrics import fit_growth_rate
@@ -70,7 +69,13 @@ from stabtools.studies.discrete_map import (  # noqa: F401 (re-exported)
     map_amplitude,
     one_step_matrix,
 )
-from stabtools.studies.paper_ring import PAPER_LAYOUT, TYPE2_PAIRS, paper_ring
+from stabtools.studies.paper_ring import TYPE2_PAIRS, paper_ring
+from stabtools.studies.reference_rings import (  # noqa: F401 (re-exported)
+    NEAR_NEUTRAL,
+    NEAR_NEUTRAL_TARGETS,
+    near_neutral_rings,
+    stable_reference_rings,
+)
 
 __all__ = [
     "PERTURBATIONS",
@@ -90,8 +95,6 @@ __all__ = [
 
 PERTURBATIONS = ("dip", "gap_noise")
 
-#: A ring is *near neutral* when ``|max Re λ|`` is below this [1/s] (issue 9 item 5).
-NEAR_NEUTRAL = 1e-3
 
 #: Type I gains of the Table 2 sweep (0 … 0.12) and the Fig. 7 sweep (−0.10 … 0.02), merged and sorted.
 TYPE1_SWEEP_DELTAS = (-0.10, -0.08, -0.06, -0.04, -0.02, 0.0, 0.02, 0.04, 0.06, 0.08, 0.10, 0.12)
@@ -655,88 +658,6 @@ def validate_growth(
         fitted=fitted, map_fitted=map_fit, residual_std=resid, window_start=w0, window_end=w1,
         window_note=tuple(notes), allowance=np.maximum(tolerance * np.abs(pred_d), abs_tolerance),
         collided=res.collided.copy(), settings=settings, result=res if keep_result else None)
-
-
-def stable_reference_rings(layout: Mapping[str, object] | None = None) -> tuple[tuple[str, Ring], ...]:
-    """Rings the linear analysis calls *clearly stable*, so the classification check can fail both ways.
-
-    All-human ring (``acc_every=0``: IDM at 17.5 m/s), ACCs with a stronger speed gain (``k2 = 0.6`` 1/s),
-    and the paper's ring at twice the length (2800 m: 25.7 m/s).  Same vehicle count as the paper's ring.
-
-    Parameters
-    ----------
-    layout : mapping, optional
-        Replacements of :data:`~stabtools.studies.paper_ring.PAPER_LAYOUT` (``n_vehicles``, ``length`` [m],
-        ``acc_every``).
-
-    Returns
-    -------
-    tuple of (str, Ring)
-        Label and ring, three of them.
-    """
-    lay = {**PAPER_LAYOUT, **dict(layout or {})}
-    n = lay["n_vehicles"]
-    return (
-        ("all-human ring", mixed_ring(n, lay["length"], acc_every=0)),
-        ("ACC k2 = 0.6", mixed_ring(n, lay["length"], acc_every=lay["acc_every"], acc_params={"k2": 0.6})),
-        ("L = 2800 m", mixed_ring(n, 2.0 * lay["length"], acc_every=lay["acc_every"])),
-    )
-
-
-#: Target ``max Re λ`` [1/s] of :func:`near_neutral_rings`: slightly stable, stable for the ODE but (at the
-#: paper's dt = 0.1 s) unstable for the Euler map, and slightly unstable.
-NEAR_NEUTRAL_TARGETS = (-5e-4, -1.25e-4, 5e-4)
-
-
-def near_neutral_rings(targets: Sequence[float] = NEAR_NEUTRAL_TARGETS, *,
-                       layout: Mapping[str, object] | None = None,
-                       bracket: tuple[float, float] = (-0.3, -0.1),
-                       xtol: float = 1e-9) -> tuple[tuple[str, Ring, float], ...]:
-    """Rings near neutral stability: the paper's Type I ring at the gain δ where ``max Re λ`` equals a target.
-
-    The ring's ``max Re λ`` crosses zero near δ = −0.19 1/s (report, "Mixed-ring prediction"); each δ here is
-    the Brent root of ``max Re λ(δ) − target`` on ``bracket``.
-
-    Parameters
-    ----------
-    targets : sequence of float, default :data:`NEAR_NEUTRAL_TARGETS`
-        Wanted ``max Re λ`` [1/s]; each ``|target|`` must be below :data:`NEAR_NEUTRAL`.
-    layout : mapping, optional
-        Replacements of :data:`~stabtools.studies.paper_ring.PAPER_LAYOUT`.
-    bracket : (float, float), default (-0.3, -0.1)
-        δ interval [1/s] holding the crossing.
-    xtol : float, default 1e-9
-        Absolute tolerance of δ [1/s] (``d max Re λ / dδ ≈ 0.07``: the rate is met to ~1e-10 1/s).
-
-    Returns
-    -------
-    tuple of (str, Ring, float)
-        Label (δ and the target), ring and δ [1/s], one per target.
-
-    Raises
-    ------
-    ParameterError
-        For a target not near neutral, or one that ``bracket`` does not bracket.
-    """
-    lo, hi = (float(b) for b in bracket)
-
-    def rate(d: float) -> float:
-        return analyze_ring(paper_ring("type1", {"delta": d}, layout=layout)).max_real_eig
-
-    out = []
-    f_lo, f_hi = rate(lo), rate(hi)
-    for tgt in targets:
-        tgt = float(tgt)
-        if not (math.isfinite(tgt) and abs(tgt) < NEAR_NEUTRAL):
-            raise ParameterError(f"The 'targets' parameter must hold rates with |max Re λ| < {NEAR_NEUTRAL:g} "
-                                 f"1/s. Got {tgt!r} instead.")
-        if (f_lo - tgt) * (f_hi - tgt) > 0:
-            raise ParameterError(f"The 'bracket' parameter [{lo:g}, {hi:g}] does not bracket max Re λ = {tgt:g} "
-                                 f"1/s (the ends give {f_lo:.3g} and {f_hi:.3g}).")
-        d = brent(lambda x, t=tgt: rate(x) - t, lo, hi, xtol=xtol)
-        out.append((f"near neutral: δ = {d:.6f} (max Re λ = {tgt:+.3g} 1/s)",
-                    paper_ring("type1", {"delta": d}, layout=layout), float(d)))
-    return tuple(out)
 
 
 @dataclass(frozen=True)
