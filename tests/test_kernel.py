@@ -86,6 +86,18 @@ def test_exact_laws_bit_identical(scheme):
     assert_same(ref, res)
 
 
+@pytest.mark.parametrize("m", [129, 300, 1100])
+def test_long_rings_speed_statistics_bit_identical(m):
+    # rows over 128 vehicles take numpy's pairwise recursion (1100: three levels); the kernel walks it with a
+    # stack and must give numpy's own sums (speed_std, amplitude) to the last bit (independent: numpy engine)
+    ring = mixed_ring(m, 30.0 * m, attack="type1", attack_params={"delta": 0.05})
+    kw = dict(duration=20.0, initial=InitialCondition(gap_noise=0.5, dip=2.0), check_dt=False)
+    ref = simulate(ring, engine="numpy", **kw)
+    res = simulate(ring, engine="numba", **kw)
+    assert np.all(np.isfinite(ref.stats.speed_std)) and np.all(ref.stats.speed_std > 0)
+    assert_same(ref, res)
+
+
 @pytest.mark.parametrize("scheme", ["euler", "ballistic"])
 def test_tanh_laws_within_1e9(scheme):
     rings = tanh_batch()

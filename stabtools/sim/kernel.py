@@ -53,7 +53,7 @@ from stabtools.sim.schedules import CallableSchedule
 
 __all__ = ["cache_dir", "numba_available", "kernel_for", "kernel_is_compiled", "numba_loop", "KernelUnavailable"]
 
-_TEMPLATE_VERSION = "4"
+_TEMPLATE_VERSION = "5"
 
 
 class KernelUnavailable(Exception):
@@ -116,8 +116,8 @@ def _heaviside(x, h0):
 
 @njit(**_OPTS)
 def _pw0(a, lo, n):
-    # numpy's pairwise summation (numpy/_core/src/umath/loops_utils.h.src), same association order;
-    # levels _pw1 ... _pw{DEPTH} unroll its recursion (numba's cache cannot hold a recursive function)
+    # numpy's pairwise summation (numpy/_core/src/umath/loops_utils.h.src) of a block of n <= 128 values;
+    # _pairwise below walks numpy's recursion for longer rows
     if n < 8:
         res = 0.0
         for i in range(lo, lo + n):
@@ -149,7 +149,49 @@ def _pw0(a, lo, n):
         i += 1
     return res
 
-{PAIRWISE_LEVELS}
+@njit(**_OPTS)
+def _pairwise(a, lo, n):
+    # numpy's recursion: blocks of <= 128 by _pw0, else pw(first n2) + pw(rest), n2 = n // 2 rounded down to a
+    # multiple of 8; walked with an explicit stack in the same association order (numba's cache cannot hold a
+    # recursive function, and unrolled levels inline exponentially: 2**depth copies of _pw0)
+    if n <= 128:
+        return _pw0(a, lo, n)
+    slo = np.empty(64, np.int64)
+    sn = np.empty(64, np.int64)
+    st = np.empty(64, np.int64)
+    left = np.empty(64)
+    d = 0
+    slo[0] = lo
+    sn[0] = n
+    st[0] = 0
+    while True:
+        cn = sn[d]
+        if cn > 128:  # an inner node, first visit: descend into its first half
+            n2 = cn // 2
+            n2 -= n2 % 8
+            st[d] = 1
+            d += 1
+            slo[d] = slo[d - 1]
+            sn[d] = n2
+            st[d] = 0
+            continue
+        ret = _pw0(a, slo[d], cn)
+        d -= 1
+        while d >= 0:
+            if st[d] == 1:  # its first half is done: keep it, descend into the second half
+                left[d] = ret
+                st[d] = 2
+                n2 = sn[d] // 2
+                n2 -= n2 % 8
+                d += 1
+                slo[d] = slo[d - 1] + n2
+                sn[d] = sn[d - 1] - n2
+                st[d] = 0
+                break
+            ret = left[d] + ret  # both halves done
+            d -= 1
+        if d < 0:
+            return ret
 
 @njit(**_OPTS)
 def _rate_cpfm(v, a, c):
@@ -360,22 +402,6 @@ def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_wa
 
 
 _LOADED: dict[str, object] = {}
-_DEPTH = 12  # pairwise levels: rows up to 128 * 2**12 vehicles (numpy splits deeper only beyond)
-
-
-def _levels() -> str:
-    out = []
-    for d in range(1, _DEPTH + 1):
-        out.append(f"""@njit(**_OPTS)
-def _pw{d}(a, lo, n):
-    if n <= 128:
-        return _pw0(a, lo, n)
-    n2 = n // 2
-    n2 -= n2 % 8
-    return _pw{d - 1}(a, lo, n2) + _pw{d - 1}(a, lo + n2, n - n2)
-""")
-    out.append(f"_pairwise = _pw{_DEPTH}\n")
-    return "\n\n".join(out)
 
 
 def _write_once(path: pathlib.Path, text: str) -> None:
@@ -391,8 +417,8 @@ def _write_once(path: pathlib.Path, text: str) -> None:
 def _kernel_text(laws: LawSource) -> tuple[str, str]:
     import hashlib
 
-    text = (_HEADER.replace("{version}", _TEMPLATE_VERSION).replace("{PAIRWISE_LEVELS}", _levels())
-            .replace("{DEPTH}", str(_DEPTH)).replace("{LAWS}", textwrap.indent(laws.body.rstrip("\n"), " " * 16)))
+    laws_text = textwrap.indent(laws.body.rstrip("\n"), " " * 16)
+    text = _HEADER.replace("{version}", _TEMPLATE_VERSION).replace("{LAWS}", laws_text)
     return text, hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
