@@ -252,3 +252,44 @@ def test_plots_smoke():
     assert isinstance(fig2, Figure) and len(fig2.axes) == 4  # two panels + colour bars
     with pytest.raises(ValueError, match="regions must match"):
         lambda2_type1_plot(curves, regions[:1])
+
+
+# -- existence breaks and root refinement (found by the reliability bench) ------------------------
+
+
+def test_existence_break_is_at_float_resolution():
+    """FVDM at 15 m/s stops having an attacked equilibrium inside [-0.5, 1]; the region's end there is the last
+    float where the gap solve still succeeds: its float neighbour beyond has none (checked directly)."""
+    from stabtools.models.laws import fvdm
+    from stabtools.regions.intervals import _exist_breaks
+
+    r = rg.type1_region(fvdm(), 15.0, (-0.5, 1.0), n_grid=201)
+    x = np.linspace(-0.5, 1.0, 201)
+    cons = r._constraints
+    exists = cons.exists(x[:, None])
+    breaks = _exist_breaks(cons, x, exists)
+    assert breaks, "FVDM's attacked equilibrium should stop existing in [-0.5, 1]"
+    for e in breaks:
+        i = int(np.searchsorted(x, e)) - 1
+        toward = x[i + 1] if exists[i] else x[i]  # the side without an equilibrium
+        other = np.nextafter(e, toward)
+        assert cons.exists(np.array([[e]]))[0] and not cons.exists(np.array([[other]]))[0]
+    # the vectorised existence agrees with the full constraint evaluation point by point
+    assert np.array_equal(exists, cons(x[:, None])[1])
+
+
+def test_wide_bracket_root_converges():
+    """IDM Type I on [0, 1.1e39]: Brent needs 269 iterations on the first grid cell [0, 5.6e37] (scipy's
+    default 100 raised 'Failed to converge'); the degrading interval ends at the same δ as on [-0.5, 1]."""
+    wide = rg.type1_region(idm(), 15.0, (0.0, 1.1e39), n_grid=21, kind="degrading")
+    narrow = rg.type1_region(idm(), 15.0, (-0.5, 1.0), kind="degrading")
+    assert abs(wide.intervals[0][1] - narrow.intervals[-1][1]) < 1e-12
+
+
+def test_brent_falls_back_to_bisection(monkeypatch):
+    """With too few Brent iterations the root of x**3 - 2 on [0, 1e30] still comes back as 2**(1/3)."""
+    from stabtools.core import roots
+
+    monkeypatch.setattr(roots, "BRENT_MAXITER", 3)
+    r = roots.brent(lambda t: t**3 - 2.0, 0.0, 1e30)
+    assert abs(r - 2 ** (1 / 3)) < 1e-14

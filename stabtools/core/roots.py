@@ -154,10 +154,39 @@ def brent(fun: Callable[[float], float], lo: float, hi: float, *, xtol: float = 
     ------
     EquilibriumError
         If ``fun(lo)`` and ``fun(hi)`` have the same sign (:func:`bracket_error`).
+
+    Notes
+    -----
+    Brent's method may take up to the square of the bisection count on a wide bracket of a steep function
+    (``[0, 5.6e37]`` around a root near ``0.2`` takes 269 iterations); it is given :data:`BRENT_MAXITER`
+    iterations, and if it still has not converged the bracket is halved to float resolution (plain
+    bisection, which always converges on a sign change: at most about 2,100 halvings of a float64 bracket).
     """
     from scipy.optimize import brentq  # noqa: PLC0415 - scipy.optimize is slow to import; loaded on use
 
     try:
-        return float(brentq(fun, lo, hi, xtol=xtol, rtol=rtol))
+        return float(brentq(fun, lo, hi, xtol=xtol, rtol=rtol, maxiter=BRENT_MAXITER))
     except ValueError as exc:  # brentq: "f(a) and f(b) must have different signs"
         raise bracket_error("the function", lo, hi) from exc
+    except RuntimeError:  # brentq: "Failed to converge after maxiter iterations"
+        return _bisect_scalar(fun, float(lo), float(hi), xtol, rtol)
+
+
+#: Iterations given to Brent's method before :func:`brent` falls back to bisection.
+BRENT_MAXITER = 1000
+
+
+def _bisect_scalar(fun, lo: float, hi: float, xtol: float, rtol: float) -> float:
+    """Halve ``[lo, hi]`` (a sign change of ``fun``) until ``hi - lo <= xtol + rtol * |mid|`` or float resolution."""
+    flo = fun(lo)
+    while True:
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi) or hi - lo <= xtol + rtol * abs(mid):
+            return mid
+        fmid = fun(mid)
+        if fmid == 0:
+            return mid
+        if (fmid < 0) == (flo < 0):
+            lo, flo = mid, fmid
+        else:
+            hi = mid

@@ -3,7 +3,7 @@
 Each constraint function of :class:`~stabtools.regions.lambda2grid._Constraints` is sampled on a dense grid;
 sign changes are bracketed there and refined with :func:`stabtools.core.roots.brent` (``xtol = 1e-15``,
 ``rtol = 4 ε``); touching (double) roots are found at local extrema of ``|g|``; where the attacked equilibrium
-stops existing the break is bisected to float resolution (:func:`stabtools.core.roots.bisect_ends`).
+stops existing the break is narrowed to float resolution by vectorised multisection (:func:`_exist_breaks`).
 
 Owns: :func:`_intervals_1d` and its root helpers.
 May import: ``core``, ``models``, ``linear`` and :mod:`stabtools.regions.lambda2grid`.
@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from stabtools.core.roots import EPS, bisect_ends, brent
+from stabtools.core.roots import EPS, brent
 from stabtools.regions.lambda2grid import CONSTRAINTS, _Constraints
 
 __all__: list[str] = []
@@ -90,20 +90,33 @@ def _extremum(f, a, b):
 def _exist_breaks(cons, x, exists):
     """Where the attacked equilibrium starts or stops existing between grid points.
 
-    Each change is bisected to float resolution (at most 80 halvings); the returned end is the last point
-    where the equilibrium exists.
+    Each change is narrowed to float resolution by multisection: every round evaluates the existence at
+    :data:`_SECTIONS` − 1 interior points of the bracket at once (one vectorised equilibrium solve) and keeps
+    the sub-interval holding the first change, i.e. ``log2(_SECTIONS)`` halvings per solve; at most
+    :data:`_BREAK_HALVINGS` halvings' worth of rounds.  The returned end is the last point where the
+    equilibrium exists.
     """
     out = []
     for i in np.flatnonzero(exists[:-1] != exists[1:]):
         ea = bool(exists[i])
-
-        def side(m, ea=ea):  # < 0 on the side of x[i] (same existence as x[i]), > 0 on the other
-            return -1.0 if bool(cons(np.array([[float(m)]]))[1][0]) == ea else 1.0
-
-        a, b = bisect_ends(side, float(x[i]), float(x[i + 1]), steps=80, atol=0.0, rtol=0.0,
-                           check_bracket=False, freeze_at_resolution=True)
-        out.append(float(a) if ea else float(b))
+        a, b = float(x[i]), float(x[i + 1])
+        for _ in range(-(-_BREAK_HALVINGS // _SECTION_BITS)):
+            inner = np.unique(a + (b - a) * (np.arange(1, _SECTIONS) / _SECTIONS))
+            inner = inner[(inner > a) & (inner < b)]
+            if inner.size == 0:  # a and b are adjacent floats
+                break
+            other = np.asarray(cons.exists(inner[:, None]), dtype=bool) != ea
+            j = int(np.argmax(other)) if np.any(other) else inner.size
+            a, b = (float(inner[j - 1]) if j > 0 else a), (float(inner[j]) if j < inner.size else b)
+        out.append(a if ea else b)
     return out
+
+
+#: Sub-intervals per multisection round of :func:`_exist_breaks` (``2 ** _SECTION_BITS``).
+_SECTION_BITS = 6
+_SECTIONS = 2 ** _SECTION_BITS
+#: Halvings' worth of multisection per existence break (the bracket shrinks by ``2 ** -80`` or to resolution).
+_BREAK_HALVINGS = 80
 
 
 def _cluster_noise(f, roots, touches, width, scale):

@@ -73,17 +73,22 @@ def _base_params(attacked: CarFollowingModel, params: Mapping | None) -> dict:
     return resolved
 
 
-def _gap_and_beta(attacked: CarFollowingModel, speed: float, values: Mapping):
-    """Equilibrium gap [m] (NaN where none) and β (…, 3) of the attacked model, vectorised over values."""
+def _gap(attacked: CarFollowingModel, speed: float, values: Mapping) -> np.ndarray:
+    """Equilibrium gap [m] of the attacked model (NaN where none), vectorised over values."""
     with np.errstate(all="ignore"):
         if attacked.attack in ("type2", "combined"):
             # F2(s, 0, v) = F(s (1 + δ1), 0, v) with δ1 = 0: the gap the (falsified) controller sees is the
             # δ1-free equilibrium, so s_e = s_e,0 / (1 + δ1) exactly.
             seen = dict(values, delta1=0.0)
-            gap = np.asarray(equilibrium_gap(attacked, speed, seen, strict=False)) / (1.0 + np.asarray(
+            return np.asarray(equilibrium_gap(attacked, speed, seen, strict=False)) / (1.0 + np.asarray(
                 values["delta1"], dtype=float))
-        else:
-            gap = np.asarray(equilibrium_gap(attacked, speed, values, strict=False), dtype=float)
+        return np.asarray(equilibrium_gap(attacked, speed, values, strict=False), dtype=float)
+
+
+def _gap_and_beta(attacked: CarFollowingModel, speed: float, values: Mapping):
+    """Equilibrium gap [m] (NaN where none) and β (…, 3) of the attacked model, vectorised over values."""
+    gap = _gap(attacked, speed, values)
+    with np.errstate(all="ignore"):
         beta = betas(attacked, gap, speed, values)
     shape = beta.shape[:-1]
     return np.broadcast_to(gap, shape), beta
@@ -283,6 +288,19 @@ class _Constraints:
         # Values are kept where the equilibrium does not exist but β is still defined (e.g. OVRV, whose β
         # does not depend on the gap): they give the λ2 zeros of Fig. 3; membership requires ``exists``.
         return out, exists
+
+    def exists(self, points) -> np.ndarray:
+        """Where the attacked equilibrium exists at ``points`` (…, n_vars): the gap solve of :meth:`__call__`
+        without the β's."""
+        pts = np.asarray(points, dtype=float)
+        named = {n: pts[..., i] for i, n in enumerate(self.variables)}
+        bad = np.zeros(pts.shape[:-1], dtype=bool)
+        if self.attacked.attack in ("type2", "combined"):
+            for n in ("delta1", "delta2"):
+                bad |= ~(named[n] > -1.0)
+                named[n] = np.where(named[n] > -1.0, named[n], 0.0)
+        gap = _gap(self.attacked, self.speed, {**self.values, **named})
+        return np.isfinite(np.broadcast_to(gap, pts.shape[:-1])) & ~bad
 
     def member(self, points) -> np.ndarray:
         vals, exists = self(points)
