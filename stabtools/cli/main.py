@@ -20,6 +20,7 @@ No call changes global state that outlives it: warning filters are restored on r
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import os
 import sys
@@ -63,8 +64,15 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
         add_limit_arguments(p)
-        p.set_defaults(_run=mod.run)
+        p.set_defaults(_run=module)  # looked up per call: the parser is cached, a module's run may change
     return parser
+
+
+@functools.lru_cache(maxsize=1)
+def _parser() -> argparse.ArgumentParser:
+    """:func:`build_parser`, built once per process (about 40 ms of argparse set-up per call otherwise; parsing
+    does not change the parser, so every call sees the same one)."""
+    return build_parser()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -94,7 +102,7 @@ def _main(argv: list[str] | None) -> int:
 
         print(f"stabtools {__version__}")
         return 0
-    parser = build_parser()
+    parser = _parser()
     if not argv:
         print(f"stabtools: error: no command given; choose from {', '.join(_available(parser))} "
               "(see 'stabtools --help')", file=sys.stderr)
@@ -110,7 +118,7 @@ def _main(argv: list[str] | None) -> int:
     with warnings.catch_warnings(record=True) as caught:  # restores filters and showwarning on exit
         warnings.simplefilter("always")
         try:
-            code = int(args._run(args) or 0)
+            code = int(importlib.import_module(args._run).run(args) or 0)
         except KeyboardInterrupt:
             raise
         except Exception as exc:  # noqa: BLE001 - every failure becomes one line
