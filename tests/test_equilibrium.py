@@ -86,3 +86,30 @@ def test_failed_numeric_equilibria_name_the_bracket():
         equilibrium_gap(m, -1.0)
     with pytest.raises(EquilibriumError, match=r"at gap 0 m \(gaps must be > 0\)$"):
         equilibrium_speed(m, 0.0)
+
+
+@pytest.mark.parametrize("model", [idm(), ovrv(), custom_model("k1*(s - eta - tau*v) + k2*dv",
+                                                            {"k1": 0.05, "k2": 0.1, "eta": 21.51, "tau": 2.5})])
+def test_gap_closed_form_is_sympys_simplified_root(model):
+    # the gap solve skips sympy.solve's final simplify (start-up time); the selected root must be the very
+    # expression the simplified solve selects (independent: sympy.solve with its default simplify=True)
+    from stabtools.linear.equilibrium import _select_branch, _try_solve
+    from stabtools.models.carfollowing import DV, S
+
+    f0 = model.expr.subs(DV, 0)
+    simplified = _select_branch(model, tuple(sp.solve(f0, S)), S, V, [0.0, 5.0, 15.0]).expr
+    assert simplified is not None
+    assert closed_form_gap(model) == simplified
+    assert _try_solve(f0, S, simplify=False) != () and _try_solve(f0, S, simplify=False) is not None
+
+
+def test_analyze_start_up_does_not_import_sympy_physics():
+    # sympy.physics.units (~0.4 s) is imported only by sympy's simplify; the gap solve of `analyze` must not need it
+    import subprocess
+    import sys
+
+    code = ("import sys; from stabtools.linear.linearization import linearize; from stabtools.models.laws import "
+            "idm, ovrv; linearize(ovrv(), 20.0); linearize(idm(), 20.0); "
+            "print(any(m.startswith('sympy.physics') for m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

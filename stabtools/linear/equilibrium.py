@@ -66,8 +66,13 @@ def _select_branch(model: CarFollowingModel, solutions, var: sp.Symbol, other: s
 
 
 @lru_cache(maxsize=256)
-def _try_solve(f0: sp.Expr, var: sp.Symbol, max_degree: int = 4) -> tuple:
+def _try_solve(f0: sp.Expr, var: sp.Symbol, max_degree: int = 4, simplify: bool = True) -> tuple:
     """Closed-form roots in ``var`` only when ``f0`` is a rational function of it of low degree.
+
+    ``simplify=False`` skips ``sympy.solve``'s final ``simplify`` and ``checksol`` of each root (which import
+    ``sympy.physics.units``, about 0.4 s of a command's start-up); the gap solve uses it — the root it selects
+    for the shipped laws is the same expression either way (``tests/test_equilibrium.py``), and every root is
+    checked by its residual at probe speeds (:func:`_select_branch`) before use.
 
     Transcendental laws (tanh, exp, ...) go straight to the numeric root finder: ``sympy.solve`` can take
     minutes on them and rarely returns a usable branch.  Cached by the law itself, so models that differ only
@@ -80,7 +85,7 @@ def _try_solve(f0: sp.Expr, var: sp.Symbol, max_degree: int = 4) -> tuple:
         num = sp.numer(sp.together(f0))
         if sp.degree(num, var) > max_degree:
             return []
-        return tuple(sp.solve(f0, var))
+        return tuple(sp.solve(f0, var, simplify=simplify, check=simplify))
     except (NotImplementedError, ValueError, TypeError, sp.PolynomialError):
         return ()
 
@@ -88,7 +93,7 @@ def _try_solve(f0: sp.Expr, var: sp.Symbol, max_degree: int = 4) -> tuple:
 @lru_cache(maxsize=256)
 def _closed_gap(model: CarFollowingModel) -> _ClosedForm:
     f0 = model.expr.subs(DV, 0)
-    sols = _try_solve(f0, S)
+    sols = _try_solve(f0, S, simplify=False)
     vmax = _speed_bound_default(model)
     probes = [0.0, 0.25 * vmax, 0.5 * vmax] if np.isfinite(vmax) else [0.0, 5.0, 15.0]
     return _select_branch(model, sols, S, V, probes)
