@@ -104,3 +104,13 @@ def test_custom_model_errors():
 
 def test_markdown_repr():
     assert "k1" in ovrv()._repr_markdown_()
+
+
+def test_catalog_law_built_once_and_defaults_not_shared():
+    """The catalog builds each law once per process; a replaced default gives a new model and leaves the shared
+    one at Table 1's value (T = 1.5 s)."""
+    from stabtools.models import catalog
+
+    assert catalog.idm() is catalog.idm() and catalog.fvdm() is catalog.fvdm()
+    assert catalog.idm(T=1.2).param("T").default == 1.2
+    assert catalog.idm().param("T").default == 1.5

@@ -22,6 +22,7 @@ References
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 
 import sympy as sp
@@ -31,10 +32,23 @@ from stabtools.models.carfollowing import DV, CarFollowingModel, Param, S, V
 __all__ = ["idm", "ovrv", "ovm", "fvdm", "MODELS"]
 
 
+def _built_once(build: Callable[..., CarFollowingModel]) -> Callable[..., CarFollowingModel]:
+    """``build(**defaults)`` with the law built once per process (a model is immutable; building IDM's sympy
+    ``Max`` costs ~20 ms) and the replaced defaults applied to that one model (``with_defaults``)."""
+    base = functools.lru_cache(maxsize=1)(build)
+
+    @functools.wraps(build)
+    def model(**defaults: float) -> CarFollowingModel:
+        return _with(base(), defaults)
+
+    return model
+
+
 def _positive(name, default, unit, description, source="") -> Param:
     return Param(name, default, unit, description, lower=0.0, source=source)
 
 
+@_built_once
 def idm(**defaults: float) -> CarFollowingModel:
     """Intelligent Driver Model (eq. 2.13–2.14), defaults from Table 1 [2].
 
@@ -77,6 +91,7 @@ def idm(**defaults: float) -> CarFollowingModel:
     return model.with_defaults(**defaults) if defaults else model
 
 
+@_built_once
 def ovrv(**defaults: float) -> CarFollowingModel:
     """Optimal-velocity-relative-velocity ACC law (eq. 2.15), defaults from Table 1 [5].
 
@@ -125,6 +140,7 @@ def _ov_params():
     )
 
 
+@_built_once
 def ovm(**defaults: float) -> CarFollowingModel:
     """Bando's optimal-velocity model [3] with a tanh optimal-velocity function of the gap.
 
@@ -147,6 +163,7 @@ def ovm(**defaults: float) -> CarFollowingModel:
                                    "vmax"), defaults)
 
 
+@_built_once
 def fvdm(**defaults: float) -> CarFollowingModel:
     """Full velocity difference model [4]: ``f = kappa (V(s) - v) + lam dv``.
 
