@@ -1,47 +1,140 @@
-"""Benchmark: SUMO's and stabtools' vehicle-steps per second on the same all-IDM ring, in the same run.
+"""Benchmark: SUMO and stabtools on the same all-IDM ring, in the same run — whole processes and stepping only.
 
-May import ``stabtools.studies`` (layer ``bench``).  Skipped (a ``sumo.skipped`` reason) without SUMO.
+Two comparisons (issue 14's yardstick is the first):
+
+* **whole process**: ``sumo -c ring.sumocfg`` (the scenario ``stabtools export-sumo`` writes: 40 IDM vehicles,
+  1400 m, dt 0.1 s, Euler, 1800 s) against ``stabtools simulate --acc-every 0 --duration 1800`` (the same ring
+  and start: uniform equilibrium gaps, vehicle 0 1 m/s slower), each timed as a child process (wall, and CPU
+  from the child's ``rusage``), so the figures include interpreter start-up, imports and, for stabtools, loading
+  the compiled kernel from the on-disk cache (compiled once beforehand: a first run compiles it);
+* **stepping only**: libsumo's ``simulationStep`` loop (no per-step reads) against one public
+  :func:`~stabtools.sim.api.simulate` call on the compiled kernel and on the numpy engine.
+
+May import ``stabtools.studies`` and ``stabtools.sim`` (layer ``bench``).  Skipped (a ``sumo.skipped`` reason)
+without SUMO.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
 import time
 
-__all__ = ["benchmark"]
+__all__ = ["benchmark", "process_times"]
 
 
-def benchmark(*, quick: bool = False) -> dict:
-    """SUMO (libsumo, no per-step reads) vs stabtools (batch of 1, no recording) on 40 IDM vehicles, 1400 m.
+def process_times(argv: list[str], *, env: dict | None = None) -> tuple[float, float, str]:
+    """Wall and CPU time of one child process (CPU: user + system from its ``rusage``) and its stdout.
+
+    Parameters
+    ----------
+    argv : list of str
+        The command.
+    env : dict, optional
+        Its environment (default: this process's).
+
+    Returns
+    -------
+    tuple
+        ``(wall_s, cpu_s, stdout)``.
+
+    Raises
+    ------
+    RuntimeError
+        If the command exits with a non-zero status (its last stderr line is the message).
+    """
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(argv, capture_output=True, text=True, env=env, check=False)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise RuntimeError(f"{argv[0]} exited with {proc.returncode}: {last}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, proc.stdout
+
+
+def _stabtools_argv() -> list[str]:
+    exe = shutil.which("stabtools")
+    return [exe] if exe else [sys.executable, "-m", "stabtools.cli"]
+
+
+def benchmark(*, quick: bool = False, repeats: int = 3) -> dict:
+    """SUMO vs stabtools on 40 IDM vehicles, 1400 m, dt 0.1 s: whole processes and stepping only.
 
     Parameters
     ----------
     quick : bool
-        300 s instead of 1800 s simulated.
+        300 s instead of 1800 s simulated, one repeat.
+    repeats : int, default 3
+        Whole-process runs of each program; the medians are reported.
 
     Returns
     -------
     dict
-        ``sumo.vehicle_steps_per_s``, ``sumo.stabtools_vehicle_steps_per_s``, ``sumo.ratio_stabtools_over_sumo``.
+        ``sumo.process.{sumo,stabtools}_{wall,cpu}_s`` (medians), ``sumo.process.ratio_cpu`` /
+        ``sumo.process.ratio_wall`` (SUMO time / stabtools time: > 1 means stabtools is faster),
+        ``sumo.process.stabtools_engine``; stepping only: ``sumo.wall_s`` (libsumo), ``sumo.stabtools_wall_s``
+        (compiled kernel), ``sumo.stabtools_numpy_wall_s``, their vehicle-steps per second and
+        ``sumo.ratio_stabtools_over_sumo`` (kernel) / ``sumo.ratio_numpy_over_sumo``.
     """
+    import statistics
     import tempfile
 
-    from stabtools.studies.sumo import _initial, _ring, _simulate, export_ring, run_sumo, sumo_available
+    from stabtools.sim.api import simulate
+    from stabtools.studies.sumo import _initial, _ring, export_ring, run_sumo, sumo_available
 
     ok, why = sumo_available()
     if not ok:
         return {"sumo.skipped": why}
     m, L, dt, dur = 40, 1400.0, 0.1, 300.0 if quick else 1800.0
+    reps = 1 if quick else max(1, int(repeats))
     n = round(dur / dt)
+    vs = m * n
     ring = _ring(m, L, None)
     ic, x0, v0 = _initial(ring, 1.0, 0)
+    out: dict = {"sumo.vehicles": m, "sumo.steps": n, "sumo.duration_s": dur}
+    kw = dict(duration=dur, dt=dt, scheme="euler", initial=ic, check_dt=False)
+    simulate(ring, **{**kw, "duration": 10.0}, engine="numba")  # compile / load the kernel (not timed)
     with tempfile.TemporaryDirectory() as tmp:
-        ex = export_ring(ring, tmp, x0=x0, v0=v0, dt=dt, duration=dur, scheme="ballistic")
+        ex = export_ring(ring, tmp, x0=x0, v0=v0, dt=dt, duration=dur, scheme="euler")
+        # stepping only
         sumo_s = run_sumo(ex, n, record=False)["wall_s"]
-    _simulate(ring, ic, 10.0, dt, "ballistic")  # warm-up (compilation)
-    t0 = time.perf_counter()
-    _simulate(ring, ic, dur, dt, "ballistic")
-    st_s = time.perf_counter() - t0
-    vs = m * n
-    return {"sumo.vehicles": m, "sumo.steps": n, "sumo.wall_s": sumo_s, "sumo.stabtools_wall_s": st_s,
-            "sumo.vehicle_steps_per_s": vs / sumo_s, "sumo.stabtools_vehicle_steps_per_s": vs / st_s,
-            "sumo.ratio_stabtools_over_sumo": sumo_s / st_s, "sumo.stabtools_engine": "numpy"}
+        times, ran = {}, {}
+        for eng in ("numba", "numpy"):
+            t0 = time.perf_counter()
+            ran[eng] = simulate(ring, **kw, engine=eng).engine
+            times[eng] = time.perf_counter() - t0
+        out.update({"sumo.wall_s": sumo_s, "sumo.stabtools_wall_s": times["numba"],
+                    "sumo.stabtools_numpy_wall_s": times["numpy"], "sumo.vehicle_steps_per_s": vs / sumo_s,
+                    "sumo.stabtools_vehicle_steps_per_s": vs / times["numba"],
+                    "sumo.ratio_stabtools_over_sumo": sumo_s / times["numba"],
+                    "sumo.ratio_numpy_over_sumo": sumo_s / times["numpy"], "sumo.stabtools_engine": ran["numba"]})
+        # whole processes
+        sumo_exe = shutil.which("sumo")
+        if sumo_exe is None:
+            out["sumo.process.skipped"] = "the sumo binary is not on PATH (libsumo only)"
+            return out
+        sumo_argv = [sumo_exe, "-c", os.fspath(ex.config), "--no-step-log", "--no-warnings", "--duration-log.disable"]
+        st_argv = [*_stabtools_argv(), "simulate", "--acc-every", "0", "--vehicles", str(m), "--length", str(L),
+                   "--dt", str(dt), "--duration", str(dur), "--scheme", "euler", "--json"]
+        rows = {"sumo": [], "stabtools": []}
+        engine = None
+        for _ in range(reps):
+            rows["sumo"].append(process_times(sumo_argv)[:2])
+            wall, cpu, text = process_times(st_argv)
+            rows["stabtools"].append((wall, cpu))
+            engine = json.loads(text).get("engine", engine)
+    for who, r in rows.items():
+        out[f"sumo.process.{who}_wall_s"] = statistics.median(w for w, _ in r)
+        out[f"sumo.process.{who}_cpu_s"] = statistics.median(c for _, c in r)
+    out["sumo.process.ratio_wall"] = out["sumo.process.sumo_wall_s"] / out["sumo.process.stabtools_wall_s"]
+    out["sumo.process.ratio_cpu"] = out["sumo.process.sumo_cpu_s"] / out["sumo.process.stabtools_cpu_s"]
+    out["sumo.process.stabtools_engine"] = engine
+    out["sumo.process.repeats"] = reps
+    return out
