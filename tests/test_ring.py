@@ -139,3 +139,35 @@ def test_ring_errors():
         mixed_ring(acc_every=-1)
     with pytest.raises(ParameterError, match="unknown attack"):
         mixed_ring(attack="type3")
+
+
+def _shipped_laws():
+    from stabtools.models.attacks import ATTACKS, attack_model
+    from stabtools.models.catalog import MODELS
+
+    base = [build() for build in MODELS.values()]
+    return base + [attack_model(ovrv(), a) for a in ATTACKS]
+
+
+@pytest.mark.parametrize("model", _shipped_laws(), ids=lambda m: m.name)
+def test_ring_gap_sum_is_equilibrium_gap_to_the_bit(model):
+    # Independent computation: equilibrium_gap(strict=False), the public function ring_equilibrium evaluated at
+    # every bisection step before its classes were grouped once; the grouped sum must give the same floats
+    # (ring_equilibrium then reproduces its earlier roots exactly), also outside the domain (v < 0, NaN, v >= v0).
+    from stabtools.linear.equilibrium import equilibrium_gap
+    from stabtools.linear.ring import _GapSum
+
+    ring = Ring((Vehicle(idm(), label=HDV), Vehicle(model, label=ACC), Vehicle(model, label=ACC)), 1.0e5)
+
+    def reference(v):
+        out = np.zeros_like(v)
+        for veh, count in ((ring.vehicles[0], 1), (ring.vehicles[1], 2)):
+            g = equilibrium_gap(veh.model, v, veh.params, strict=False)
+            out = out + count * np.where(np.isnan(g), np.inf, g)
+        return out
+
+    speeds = np.concatenate([[-1.0, np.nan, 0.0, 1e-6], np.linspace(0.01, 40.0, 97), [np.inf]])
+    total = _GapSum(ring)
+    np.testing.assert_array_equal(total(speeds), reference(speeds))
+    for v in speeds:  # the bisection's one-element arrays (numpy's SIMD loops may round a longer array apart)
+        np.testing.assert_array_equal(total(np.array([v])), reference(np.array([v])))

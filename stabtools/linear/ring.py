@@ -24,7 +24,7 @@ from stabtools.core.jsonio import jsonable
 from stabtools.core.limits import Limits, check_dense_ring, check_vehicles
 from stabtools.core.roots import bisect
 from stabtools.linear.criteria import lambda2, long_wave_index, rational_driving
-from stabtools.linear.equilibrium import equilibrium_gap
+from stabtools.linear.equilibrium import _closed_gap, equilibrium_gap
 from stabtools.linear.jacobian import ring_jacobian
 from stabtools.linear.linearization import betas
 from stabtools.models.attacks import attack_model
@@ -230,22 +230,51 @@ class RingEquilibrium:
     beta: np.ndarray
 
 
-def _total_gap(ring: Ring, speed: np.ndarray) -> np.ndarray:
-    total = np.zeros_like(speed)
-    for idx in ring.classes().values():
-        veh = ring.vehicles[idx[0]]
-        g = equilibrium_gap(veh.model, speed, veh.params, strict=False)
-        total = total + len(idx) * np.where(np.isnan(g), np.inf, g)
-    return total
+def _class_gap(veh: Vehicle):
+    """``v -> s_e(v)`` [m] of one vehicle class, NaN where no equilibrium exists: the same floats as
+    ``equilibrium_gap(veh.model, v, veh.params, strict=False)`` (its closed-form branch, evaluated the same
+    way), with the parameters resolved and the closed form looked up once instead of at every call (the
+    bisection of :func:`ring_equilibrium` evaluates it about 50 times)."""
+    model, values = veh.model, veh.model.resolve(veh.params)
+    func = _closed_gap(model).func
+    if func is None:  # the numeric root finder: nothing to save per call
+        return lambda v: equilibrium_gap(model, v, values, strict=False)
+    args = tuple(values[n] for n in model.param_names)
+    vmax = np.inf if model.max_speed_param is None else np.asarray(values[model.max_speed_param], dtype=float)
+
+    def gap(v: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            s = np.asarray(func(v, *args), dtype=float) * np.ones(np.broadcast(v, *args).shape)
+            s = np.where(np.isfinite(s) & (s > 0), s, np.nan)
+        return np.where(~np.isfinite(v) | (v < 0) | (v >= vmax), np.nan, s)
+
+    return gap
 
 
-def _speed_ceiling(ring: Ring) -> float:
-    ceil = 1.0e3
-    for idx in ring.classes().values():
-        veh = ring.vehicles[idx[0]]
-        if veh.model.max_speed_param is not None:
-            ceil = min(ceil, float(veh.params[veh.model.max_speed_param]))
-    return ceil
+class _GapSum:
+    """``Σ_i s_e,i(v)`` [m] of a ring (``inf`` where some vehicle has no equilibrium gap), its vehicle classes
+    grouped once: one closed-form evaluation per class and call."""
+
+    def __init__(self, ring: Ring):
+        classes = list(ring.classes().values())
+        self.reps = [ring.vehicles[idx[0]] for idx in classes]
+        self.terms = [(len(idx), _class_gap(veh)) for idx, veh in zip(classes, self.reps, strict=True)]
+        self.classes = classes
+
+    def __call__(self, speed: np.ndarray) -> np.ndarray:
+        total = np.zeros_like(speed)
+        for count, gap in self.terms:
+            g = gap(speed)
+            total = total + count * np.where(np.isnan(g), np.inf, g)
+        return total
+
+    def speed_ceiling(self) -> float:
+        """The smallest ``max_speed_param`` of the ring's vehicles [m/s], at most 1000."""
+        ceil = 1.0e3
+        for veh in self.reps:
+            if veh.model.max_speed_param is not None:
+                ceil = min(ceil, float(veh.params[veh.model.max_speed_param]))
+        return ceil
 
 
 def ring_equilibrium(ring: Ring, *, xtol: float = 1e-13) -> RingEquilibrium:
@@ -268,12 +297,13 @@ def ring_equilibrium(ring: Ring, *, xtol: float = 1e-13) -> RingEquilibrium:
     RingEquilibrium
     """
     target = ring.free_length
-    ceil = _speed_ceiling(ring)
+    total_gap = _GapSum(ring)
+    ceil = total_gap.speed_ceiling()
     grid = np.concatenate([[0.0], np.geomspace(1e-6, ceil, 400)[:-1], [ceil * (1 - 1e-12)]])
-    total = _total_gap(ring, grid)
-    if not np.isfinite(total[0]) and not np.isfinite(_total_gap(ring, grid[1:2])[0]):
+    total = total_gap(grid)
+    if not np.isfinite(total[0]) and not np.isfinite(total_gap(grid[1:2])[0]):
         raise EquilibriumError("no equilibrium gap at standstill for some vehicle of the ring")
-    lo_val = total[0] if np.isfinite(total[0]) else _total_gap(ring, grid[1:2])[0]
+    lo_val = total[0] if np.isfinite(total[0]) else total_gap(grid[1:2])[0]
     if lo_val > target:
         raise EquilibriumError(
             f"impossible ring: at standstill the gaps need {lo_val:g} m but only {target:g} m are free"
@@ -283,12 +313,11 @@ def ring_equilibrium(ring: Ring, *, xtol: float = 1e-13) -> RingEquilibrium:
         raise EquilibriumError(
             f"no equilibrium: even at {grid[-1]:g} m/s the gaps total {total[-1]:g} m < {target:g} m free")
     j = int(above[0])
-    speed = float(bisect(lambda v: _total_gap(ring, v) - target, np.array([grid[max(j - 1, 0)]]),
+    speed = float(bisect(lambda v: total_gap(v) - target, np.array([grid[max(j - 1, 0)]]),
                          np.array([grid[j]]), steps=200, atol=xtol, rtol=xtol, check_bracket=False)[0])
     gaps = np.empty(ring.size)
     beta = np.empty((ring.size, 3))
-    for idx in ring.classes().values():
-        veh = ring.vehicles[idx[0]]
+    for idx, veh in zip(total_gap.classes, total_gap.reps, strict=True):
         g = float(equilibrium_gap(veh.model, speed, veh.params))
         gaps[idx] = g
         beta[idx] = betas(veh.model, g, speed, veh.params)
