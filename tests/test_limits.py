@@ -137,3 +137,40 @@ def test_simulate_api_rejects_oversized_runs_before_work_starts():
     with pytest.raises(ParameterError, match="simulate: "):
         simulate([mixed_ring()], duration=30.0, dt=1e-6)
     assert time.perf_counter() - t0 < 5.0
+
+
+def test_simulation_seconds_follows_its_documented_formula():
+    """The estimate is the docstring's formula: numpy 1e6 steps × 10 vehicles = 1e6 × 150 µs + 1e7 × 0.1 µs
+    = 151 s; the kernel 1e6 × 20 vehicles = 2e7 × 50 ns + 1e6 × 1 µs = 2 s, + 30 s when it must compile."""
+    from stabtools.core.limits import simulation_seconds
+
+    assert simulation_seconds(vehicle_steps=1e7, steps=1e6, engine="numpy") == pytest.approx(151.0)
+    assert simulation_seconds(vehicle_steps=2e7, steps=1e6, engine="numba") == pytest.approx(2.0)
+    assert simulation_seconds(vehicle_steps=2e7, steps=1e6, engine="numba", compile=True) == pytest.approx(32.0)
+    with pytest.raises(ParameterError, match="unknown engine 'gpu'"):
+        simulation_seconds(vehicle_steps=1, steps=1, engine="gpu")
+
+
+def test_time_limit_refuses_before_the_run_cli_and_api_alike(capsys):
+    """OVM's tanh keeps the run on the numpy engine: 1 s / 1e-6 s = 1e6 steps is ~151 s estimated, over a
+    5 s max_seconds; the CLI (exit 2, one line) and simulate(limits=...) refuse with the same message."""
+    from stabtools import simulate
+    from stabtools.cli.main import main
+    from stabtools.linear.ring import mixed_ring
+    from stabtools.models.laws import ovm
+
+    argv = ["simulate", "--vehicles", "10", "--length", "300", "--acc-every", "0", "--hdv-model", "ovm",
+            "--duration", "1", "--dt", "1e-6", "--initial", "uniform", "--speed", "10", "--limit", "max_seconds=5"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "1e+06 steps × 10 vehicles on the numpy engine" in err
+    assert "≈ 151 s of CPU (estimate); limit 5 s (--limit max_seconds=...)" in err
+    from stabtools import InitialCondition
+
+    with pytest.raises(ParameterError) as exc:
+        simulate([mixed_ring(10, 300.0, acc_every=0, hdv=ovm())], duration=1.0, dt=1e-6,
+                 initial=InitialCondition(kind="uniform", speed=10.0),
+                 limits=DEFAULT_LIMITS.replace(max_seconds=5))
+    assert str(exc.value) == err.strip().removeprefix("stabtools: error: ")
+    # the default (600 s) lets the same run through to the engine: the estimate alone is below it
+    assert DEFAULT_LIMITS.max_seconds == 600

@@ -138,7 +138,7 @@ def run(args) -> int:
         rings.append(ring_from_args(Namespace(**plain), limits))
     res = simulate(rings, duration=args.duration, dt=args.dt, scheme=args.scheme, v_max=args.v_max,
                    initial=initial, record_every=args.record_every if want_traj else None, warmup=args.warmup,
-                   seed=args.seed, energy=energy)
+                   seed=args.seed, energy=energy, limits=limits)
     for path, writer in ((args.png, _write_png), (args.csv, _write_csv), (args.npz, _write_npz)):
         if path:
             write_atomically(path, lambda tmp, w=writer: w(res, tmp))

@@ -37,6 +37,8 @@ __all__ = [
     "check_spec_text",
     "check_nesting",
     "simulation_memory",
+    "simulation_seconds",
+    "check_seconds",
 ]
 
 #: Bytes per recorded sample of one vehicle: position, speed, gap and acceleration as float64.
@@ -155,6 +157,87 @@ def simulation_memory(*, vehicles: int, steps: int, batch: int = 1, record_strid
     if stats_stride:
         total += b * _STATS_BYTES * (float(steps) / stats_stride + 1)
     return total
+
+
+#: CPU seconds the numpy engine pays per time step whatever the ring (ufunc call overhead; measured 70–210 µs
+#: on the shared 2-core machine for 10–1,000 vehicles, IDM/OVM/OVRV, Type I and combined attacks).
+NUMPY_STEP_SECONDS = 1.5e-4
+#: ... and per vehicle-step on top (numpy does 2e5–1e7 vehicle-steps/s on large rings).
+NUMPY_VEHICLE_STEP_SECONDS = 1e-7
+#: CPU seconds per vehicle-step of the compiled kernel (measured ~2.5e-8 for 20 vehicles × 1e6 steps).
+KERNEL_VEHICLE_STEP_SECONDS = 5e-8
+#: ... per time step on top (the recording and statistics bookkeeping of the kernel's outer loop).
+KERNEL_STEP_SECONDS = 1e-6
+#: CPU seconds numba takes to compile a kernel for a new set of laws (12–30 s measured; once, cached on disk).
+KERNEL_COMPILE_SECONDS = 30.0
+
+
+def simulation_seconds(*, vehicle_steps: float, steps: float, engine: str = "numpy", compile: bool = False) -> float:
+    """Estimated CPU time [s] of a simulation on one engine (rough, meant as an upper estimate).
+
+    ``numpy``: ``steps × NUMPY_STEP_SECONDS + vehicle_steps × NUMPY_VEHICLE_STEP_SECONDS``;
+    ``numba``: ``vehicle_steps × KERNEL_VEHICLE_STEP_SECONDS + steps × KERNEL_STEP_SECONDS``, plus
+    ``KERNEL_COMPILE_SECONDS`` when the kernel must be compiled first.
+
+    Parameters
+    ----------
+    vehicle_steps : float
+        ``batch × vehicles × steps``.
+    steps : float
+        Time steps ``duration / dt``.
+    engine : {"numpy", "numba"}
+        The engine that would run it.
+    compile : bool, default False
+        Whether the compiled kernel is not built yet (``numba`` only).
+
+    Returns
+    -------
+    float
+        Seconds of CPU time.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown ``engine``.
+    """
+    if engine == "numpy":
+        return float(steps) * NUMPY_STEP_SECONDS + float(vehicle_steps) * NUMPY_VEHICLE_STEP_SECONDS
+    if engine == "numba":
+        return (float(vehicle_steps) * KERNEL_VEHICLE_STEP_SECONDS + float(steps) * KERNEL_STEP_SECONDS
+                + (KERNEL_COMPILE_SECONDS if compile else 0.0))
+    raise ParameterError(f"unknown engine '{str(engine)[:40]}' for a time estimate; choose from numba, numpy")
+
+
+def check_seconds(seconds: float, *, what: str, limits: Limits | None = None, command: str = "simulate") -> float:
+    """Refuse work whose estimated CPU time exceeds ``limits.max_seconds``.
+
+    Parameters
+    ----------
+    seconds : float
+        The estimate [s] (e.g. :func:`simulation_seconds`).
+    what : str
+        What the estimate is of, for the message (``"1e+06 steps × 10 vehicles on the numpy engine"``).
+    limits : Limits, optional
+        Default :data:`DEFAULT_LIMITS`.
+    command : str
+        Message prefix.
+
+    Returns
+    -------
+    float
+        ``seconds``, when accepted.
+
+    Raises
+    ------
+    ParameterError
+        ``simulate: 1e+06 steps × 10 vehicles on the numpy engine ≈ 150 s of CPU (estimate); limit 5 s
+        (--limit max_seconds=...)``.
+    """
+    lim = _limits(limits)
+    if not seconds <= lim.max_seconds:
+        raise ParameterError(f"{command}: {what} ≈ {_g(seconds)} s of CPU (estimate); limit {lim.max_seconds} s "
+                             "(--limit max_seconds=...)")
+    return float(seconds)
 
 
 def _finite_positive(field: str, value) -> float:

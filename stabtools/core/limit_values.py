@@ -56,6 +56,9 @@ class Limits:
         Time steps ``duration / dt`` of one simulation.
     max_vehicle_steps : int
         ``batch × vehicles × steps`` of one simulation.
+    max_seconds : int
+        Estimated CPU time of one simulation [s], on the engine that would run it
+        (:func:`~stabtools.core.limit_checks.simulation_seconds`).
     max_grid_points : int
         Points of one region grid.
     max_attacks : int
@@ -74,6 +77,7 @@ class Limits:
     max_batch: int = 10_000
     max_steps: int = 1_000_000
     max_vehicle_steps: int = 1_000_000_000
+    max_seconds: int = 600
     max_grid_points: int = 250_000
     max_attacks: int = 1_000
     max_sweep: int = 10_000

@@ -30,6 +30,9 @@ limit                      default         what it bounds
 ``max_batch``              10,000          rings simulated in one batch
 ``max_steps``              1,000,000       time steps ``duration / dt`` of one simulation
 ``max_vehicle_steps``      1e9             ``batch × vehicles × steps`` of one simulation
+``max_seconds``            600             estimated CPU seconds of one simulation on the engine that would run
+                                           it (numpy: ~150 µs per step; compiled kernel: ~50 ns per
+                                           vehicle-step, plus ~30 s to compile a kernel not yet cached)
 ``max_grid_points``        250,000         points of a region grid (``n`` in 1-D, ``n²`` in 2-D)
 ``max_attacks``            1,000           attacks of one scenario spec
 ``max_sweep``              10,000          values of one sweep (a scan over a gain or a ring length)
@@ -51,11 +54,13 @@ from stabtools.core.limit_checks import check_dense_ring as check_dense_ring
 from stabtools.core.limit_checks import check_expression_text as check_expression_text
 from stabtools.core.limit_checks import check_grid as check_grid
 from stabtools.core.limit_checks import check_nesting as check_nesting
+from stabtools.core.limit_checks import check_seconds as check_seconds
 from stabtools.core.limit_checks import check_simulation as check_simulation
 from stabtools.core.limit_checks import check_spec_text as check_spec_text
 from stabtools.core.limit_checks import check_sweep as check_sweep
 from stabtools.core.limit_checks import check_vehicles as check_vehicles
 from stabtools.core.limit_checks import simulation_memory as simulation_memory
+from stabtools.core.limit_checks import simulation_seconds as simulation_seconds
 from stabtools.core.limit_values import DEFAULT_LIMITS as DEFAULT_LIMITS
 from stabtools.core.limit_values import GIB as GIB
 from stabtools.core.limit_values import KIB as KIB

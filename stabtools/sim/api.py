@@ -60,13 +60,14 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from stabtools.core.errors import ParameterError, StabilityWarning
-from stabtools.core.limits import Limits, check_simulation
+from stabtools.core.limits import Limits, check_seconds, check_simulation, simulation_seconds
 from stabtools.linear.ring import Ring
 from stabtools.sim.energy import VTCPEM, VTCPFM, resolve_energy_model
 from stabtools.sim.engine import _Engine
@@ -312,7 +313,9 @@ def simulate(
                           f"Re(lambda)/"
                           "|lambda|^2)", StabilityWarning, stacklevel=2)
     eng = _Engine(rings, schedules, thr, seed, table=table)
-    loop, used, note = _choose_engine(eng, engine, work=float(sum(r.size for r in rings)) * n_steps, steps=n_steps)
+    loop, used, note = _choose_engine(eng, engine, work=float(sum(r.size for r in rings)) * n_steps, steps=n_steps,
+                                      limits=limits, what=f"{n_steps:.3g} steps × {rings[0].size} vehicles"
+                                      + ("" if nb == 1 else f" × {nb} rings"))
     return eng.run(x0, v0, dt=dt, n_steps=n_steps, scheme=scheme, v_max=float(v_max),
                    accel_bounds=accel_bounds, k_rec=k_rec, k_stat=k_stat, warmup=warmup, window=window,
                    dt_bound=dt_bound, record_dtype=record_dtype, loop=loop, engine=used, engine_note=note,
@@ -329,9 +332,17 @@ AUTO_COMPILE_WORK = 2e8
 AUTO_COMPILE_STEPS = 3e5
 
 
-def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0, steps: float = 0.0):
-    """``(loop, engine name, note)`` for the requested engine (see :func:`simulate`)."""
+def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0, steps: float = 0.0, limits=None, what=""):
+    """``(loop, engine name, note)`` for the requested engine (see :func:`simulate`); the run's estimated CPU
+    time on that engine is checked against ``limits.max_seconds`` before a kernel is compiled or a step run."""
+
+    def check(name: str, compile: bool = False, why: str = "") -> None:
+        extra = " (after compiling its kernel)" if compile else (f" ({why})" if why else "")
+        check_seconds(simulation_seconds(vehicle_steps=work, steps=steps, engine=name, compile=compile),
+                      what=f"{what or 'the run'} on the {name} engine{extra}", limits=limits)
+
     if engine == "numpy":
+        check("numpy")
         return None, "numpy", ""
     try:
         laws = prepare_laws(eng)
@@ -340,14 +351,17 @@ def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0, steps: float
                                     "evaluates with the C library (may differ from numpy in the last bit); "
                                     "pass engine='numba' to use it anyway")
         small = work < AUTO_COMPILE_WORK and steps < AUTO_COMPILE_STEPS
-        if engine == "auto" and small and not kernel_is_compiled(laws):
+        compiled = kernel_is_compiled(laws)
+        if engine == "auto" and small and not compiled:
             raise KernelUnavailable(f"the kernel for these laws is not compiled yet and this run "
                                     f"({work:.3g} vehicle-steps, {steps:.3g} steps) is too small to pay for "
                                     "compiling it; "
                                     "engine='numba' compiles it (once, cached on disk)")
+        check("numba", compile=not compiled)
         return numba_loop(laws), "numba", ""
     except KernelUnavailable as exc:
         if engine == "numba":
             raise ParameterError(f"engine='numba' cannot run this simulation: {exc}") from None
+        check("numpy", why=re.split(r"[;,(]", str(exc))[0].strip()[:80])
         return None, "numpy", f"numpy engine ran: {exc}"
 
