@@ -123,6 +123,47 @@ def test_grid_has_one_colour_scale_and_keeps_legend_and_colour_bar_off_the_data(
         space_time_grid_plot(batch, ["only one"])
 
 
+def _drawn_texts(fig):
+    """Every text an Agg draw of ``fig`` renders (once each), with its pixel box."""
+    canvas = FigureCanvasAgg(fig)
+    renderer = canvas.get_renderer()
+    drawn = {}
+    draw_text = renderer.draw_text
+
+    def record(gc, x, y, s, prop, angle, ismath=False, mtext=None):
+        if mtext is not None and s.strip():
+            drawn[id(mtext)] = mtext
+        return draw_text(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
+
+    renderer.draw_text = record
+    canvas.draw()
+    return [(t, t.get_window_extent(renderer)) for t in drawn.values()]
+
+
+@pytest.mark.parametrize("lengths", [(600.0,) * 7, (600.0, 800.0) * 3 + (700.0,)])
+def test_grid_fixed_layout_keeps_every_label_inside_the_figure_and_apart(lengths):
+    # The report saves the space-time grid without bbox_inches="tight" (one draw instead of two): so every
+    # text must lie inside the figure, and no two texts of different panels (titles, tick labels, axis labels,
+    # colour bar, legend) may overlap.  7 rings: two rows of 5 with three hidden cells; one length (shared
+    # position axis) and mixed lengths (each panel labels its own).
+    res = simulate([mixed_ring(20, L, acc_every=5, attack="type1", attack_params={"delta": 0.05})
+                    for L in lengths], duration=20.0, record_every=1.0)
+    fig = space_time_grid_plot(res, [f"δ = {k:+.2f}, L = {L:g} m" for k, L in enumerate(lengths)], title="t")
+    texts = _drawn_texts(fig)
+    page = fig.bbox
+    assert len(texts) > 20
+    for text, box in texts:
+        assert page.x0 <= box.x0 and box.x1 <= page.x1 and page.y0 <= box.y0 and box.y1 <= page.y1, \
+            text.get_text()
+    for i, (ta, a) in enumerate(texts):
+        for tb, b in texts[i + 1:]:
+            if ta.axes is not tb.axes or ta.axes is None:
+                assert not _boxes_overlap(a, b), (ta.get_text(), tb.get_text())
+    panels = [a for a in fig.axes if a.images]
+    assert len(panels) == len(lengths)
+    assert [p.get_ylim()[1] for p in panels] == list(lengths)
+
+
 def test_fundamental_diagram_with_twenty_settings_has_distinct_colours_and_the_legend_off_the_data():
     # The report's Type II figure has 20 settings (5 × 4 gain pairs): matplotlib's 10-colour cycle would
     # repeat, and an in-axes legend of 20 entries covered the curves.

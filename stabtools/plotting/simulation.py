@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 __all__ = ["CLASS_COLORS", "space_time_plot", "fundamental_diagram_plot", "speed_std_plot", "collision_plot"]
 
@@ -232,7 +233,9 @@ def space_time_grid_plot(result, labels, *, title: str = "", cols: int | None = 
     """Speed-coloured space-time images of every ring of a batch, one panel each, one shared colour scale.
 
     The colour bar (speed [m/s]; one range over all rings, so panels compare) sits right of the panels and the
-    legend below them, outside every axes.  Panels share the time axis; each keeps its ring's length.
+    legend below them, outside every axes.  Panels share the time axis; each keeps its ring's length (rings of
+    one length share the position axis too).  The layout is fixed (margins in inches), so the figure is drawn
+    once when saved, without ``bbox_inches="tight"``; every label lies inside the figure.
 
     Parameters
     ----------
@@ -276,8 +279,10 @@ def space_time_grid_plot(result, labels, *, title: str = "", cols: int | None = 
         raise ValueError("the result has no trajectories; simulate with record_every=...")
     cols = int(cols) if cols else min(n, 5 if n > 4 else 2)
     rows = int(np.ceil(n / cols))
-    fig = Figure(figsize=(3.0 * cols + 1.2, 2.5 * rows + 0.9), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False, sharex=True))
+    same_length = len({float(result.rings[b].length) for b in range(n)}) == 1
+    fig = Figure(figsize=(_GRID_PANEL[0] * cols + 1.2, _GRID_PANEL[1] * rows + 0.9))
+    _grid_margins(fig, rows, cols, inner_y_labels=not same_length)
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=same_length))
     lo, hi = _speed_limits(result, range(n))
     handles, image = [], None
     for b, ax in enumerate(axes.ravel()):
@@ -291,17 +296,38 @@ def space_time_grid_plot(result, labels, *, title: str = "", cols: int | None = 
             if h.get_label() and not h.get_label().startswith("_") and \
                     all(g.get_label() != h.get_label() for g in handles):
                 handles.append(h)
-        ax.set_title(labels[b], fontsize=8)
+        ax.set_title(labels[b], fontsize=8, y=1.0, pad=3.0)  # a fixed y: no per-draw search for a free place
         ax.tick_params(labelsize=7)
+        for axis in (ax.xaxis, ax.yaxis):  # few ticks: each is drawn (and measured) once per panel
+            axis.set_major_locator(MaxNLocator(nbins=4, steps=(1, 2, 2.5, 5, 10)))
         ax.set_xlabel("time [s]" if b // cols == rows - 1 else "", fontsize=8)
         ax.set_ylabel("position [m]" if b % cols == 0 else "", fontsize=8)
-    fig.colorbar(image, ax=axes, label="speed [m/s]", shrink=0.9 if rows > 1 else 1.0)
+        if b // cols < rows - 1 and b + cols < n:  # the panel below shows the (shared) time axis
+            ax.tick_params(labelbottom=False)
+    width, height = fig.get_size_inches()
+    fig.colorbar(image, cax=fig.add_axes((1.0 - 0.95 / width, 0.6 / height, 0.12 / width,
+                                          1.0 - (0.6 + 0.45) / height)), label="speed [m/s]")
     if handles:
-        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize="small",
-                   frameon=False)
+        fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncol=len(handles),
+                   fontsize="small", frameon=False, borderaxespad=0.1)
     if title:
-        fig.suptitle(title, fontsize=10)
+        fig.suptitle(title, fontsize=10, y=1.0 - 0.05 / height, va="top")
     return fig
+
+
+#: Size of one panel of :func:`space_time_grid_plot` [in] (width, height), margins excluded.
+_GRID_PANEL = (3.0, 2.5)
+
+
+def _grid_margins(fig, rows: int, cols: int, *, inner_y_labels: bool):
+    """Fixed margins of the space-time grid, in inches converted to figure fractions: title 0.45 in on top,
+    time labels and the legend 0.6 in below, position labels 0.65 in left, the colour bar 1.05 in right.
+
+    A fixed layout draws the figure once; matplotlib's constrained layout measured every tick label of the
+    20 panels on every draw (most of the report's figure time)."""
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(left=0.65 / width, right=1.0 - 1.05 / width, bottom=0.6 / height,
+                        top=1.0 - 0.45 / height, wspace=0.16 if inner_y_labels else 0.06, hspace=0.14)
 
 
 def fundamental_diagram_plot(fd, *, ax=None, labels=None) -> Figure:

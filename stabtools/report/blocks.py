@@ -165,10 +165,28 @@ class Figure:
             )
 
     @classmethod
-    def from_matplotlib(cls, fig, name: str, caption: str = "", *, alt: str = "", dpi: int = 100) -> Figure:
-        """Render a matplotlib figure to PNG bytes."""
+    def from_matplotlib(cls, fig, name: str, caption: str = "", *, alt: str = "", dpi: int = 100,
+                        tight: bool = True) -> Figure:
+        """Render a matplotlib figure to PNG bytes.
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure
+            The drawn figure.
+        name, caption, alt : str
+            As the class attributes.
+        dpi : int, default 100
+            Resolution [dots per inch].
+        tight : bool, default True
+            Crop to the drawn content (``bbox_inches="tight"``, which draws the figure twice); ``False`` for
+            a figure whose fixed layout already keeps every label inside it.
+
+        Returns
+        -------
+        Figure
+        """
         buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight" if tight else None)
         return cls(name, buf.getvalue(), caption, alt)
 
     def png(self) -> bytes:

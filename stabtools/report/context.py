@@ -109,7 +109,7 @@ def _slug(text: str) -> str:
 FIGURE_DPI = 150
 
 
-def report_figure(fig, name: str, caption: str, *, dpi: int = FIGURE_DPI) -> Figure:
+def report_figure(fig, name: str, caption: str, *, dpi: int = FIGURE_DPI, tight: bool = True) -> Figure:
     """A report :class:`Figure` (PNG at ``dpi``) from a matplotlib figure, which is cleared afterwards.
 
     Parameters
@@ -123,6 +123,9 @@ def report_figure(fig, name: str, caption: str, *, dpi: int = FIGURE_DPI) -> Fig
         Caption, also used as the image's alt text.
     dpi : int, default FIGURE_DPI (150)
         Resolution [dots per inch].
+    tight : bool, default True
+        Crop to the drawn content (see :meth:`Figure.from_matplotlib`); ``False`` saves a fixed-layout figure
+        (:func:`~stabtools.plotting.simulation.space_time_grid_plot`) as laid out, drawing it once.
 
     Returns
     -------
@@ -136,7 +139,7 @@ def report_figure(fig, name: str, caption: str, *, dpi: int = FIGURE_DPI) -> Fig
     """
     if dpi < FIGURE_DPI:
         raise ValueError(f"dpi: report figures need at least {FIGURE_DPI} dpi, got {dpi}")
-    out = Figure.from_matplotlib(fig, name, caption, alt=caption, dpi=dpi)
+    out = Figure.from_matplotlib(fig, name, caption, alt=caption, dpi=dpi, tight=tight)
     fig.clf()
     pyplot = sys.modules.get("matplotlib.pyplot")
     if pyplot is not None:  # a pyplot figure (python-control's plots): release it from pyplot's registry

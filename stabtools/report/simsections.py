@@ -124,7 +124,8 @@ def _section_simulations(ctx) -> Section:
         summary[name] = {k: v for k, v in js.items() if k != "result"}
         blocks.append(_fig(_grid_figure(exp.result, exp.labels, f"Space-time diagrams: {name}"),
                            f"spacetime-{name}", "Position along the ring vs time, coloured by speed (red "
-                                                "slow, green fast; dashed: attacked ACCs, × collision)."))
+                                                "slow, green fast; dashed: attacked ACCs, × collision).",
+                           tight=False))
         rows = []
         for b, label in enumerate(exp.labels):
             col = exp.collisions[b]
