@@ -42,15 +42,20 @@ from stabtools.bench.specfuzz import (  # noqa: F401 (re-exported: SHIPPED_SPECS
     to_toml,
 )
 
-__all__ = ["TARGETS", "HANG_SECONDS", "SENTINEL", "SHIPPED_SPECS", "benchmark", "generate_expression",
-           "generate_argv", "generate_spec", "report_spec_argv", "run_case", "check_parser_case", "check_spec_case",
-           "shipped_spec_texts", "to_toml"]
+__all__ = ["TARGETS", "HANG_SECONDS", "SENTINEL", "SHIPPED_SPECS", "SIMULATE_MAX_SECONDS", "benchmark",
+           "merge_stats", "generate_expression", "generate_argv", "generate_spec", "report_spec_argv", "run_case",
+           "check_parser_case", "check_spec_case", "shipped_spec_texts", "to_toml"]
 
 #: Targets: the parser, the spec loader (``load_spec`` on mutated shipped specs), each CLI subcommand, and
 #: ``report-spec``: ``stabtools report`` on a mutated spec file, stopped right after the spec is loaded.
 TARGETS = ("parser", "spec", "analyze", "ring", "regions", "simulate", "report", "report-spec", "bench")
 #: A case using more CPU time than this [s] is a hang (ten times as much wall time too, see :func:`_time_limit`).
 HANG_SECONDS = 10.0
+#: ``--limit max_seconds=`` given to every ``simulate`` case [s]: the run's estimated CPU time
+#: (:func:`stabtools.core.limits.simulation_seconds`) must be below half a hang for the case to run, and a
+#: case accepted by the estimate that still takes more than :data:`HANG_SECONDS` is a hang (the estimate
+#: was wrong).  Legitimately large runs (1e6 numpy steps, ~70 s) are generated and refused in one line.
+SIMULATE_MAX_SECONDS = int(HANG_SECONDS // 2)
 #: Appended to by code payloads if the parser ever executed one (it must stay empty).
 SENTINEL: list = []
 
@@ -97,16 +102,22 @@ def _time_limit(seconds: float, wall_seconds: float | None = None):
     """Raise :class:`_Hang` after ``seconds`` of this process's CPU time (``ITIMER_PROF``) or ``wall_seconds`` of
     wall time (``ITIMER_REAL``, default ``10 × seconds``); main thread only, otherwise only measured.
 
+    Yields a dict whose ``"fired"`` is set when the timer went off: a :class:`_Hang` raised inside code that
+    swallows exceptions (a finaliser, a C callback: Python prints "Exception ignored ... Traceback" and the
+    case carries on) still makes the case a hang.
+
     CPU time is what a case costs: on a shared machine (load average ≫ cores) wall time mostly measures the
     other processes, and a computation that never ends still accrues CPU time.  The wall-clock backstop
     catches a case that blocks without computing.
     """
+    fired = {"fired": False}
     usable = hasattr(signal, "setitimer") and _main_thread()
     if not usable:
-        yield
+        yield fired
         return
 
     def on_timer(signum, frame):
+        fired["fired"] = True  # kept even if the exception lands in code that swallows it (a finaliser)
         raise _Hang()
 
     old_prof = signal.signal(signal.SIGPROF, on_timer)
@@ -114,7 +125,7 @@ def _time_limit(seconds: float, wall_seconds: float | None = None):
     signal.setitimer(signal.ITIMER_PROF, seconds)
     signal.setitimer(signal.ITIMER_REAL, wall_seconds if wall_seconds is not None else 10 * seconds)
     try:
-        yield
+        yield fired
     finally:
         signal.setitimer(signal.ITIMER_PROF, 0)
         signal.setitimer(signal.ITIMER_REAL, 0)
@@ -561,8 +572,12 @@ def _cli_main() -> Callable[[list[str]], int]:
 
 
 def run_target(target: str, n: int, *, seed: int = 0, main: Callable | None = None, workdir: str | None = None,
-               hang_seconds: float = HANG_SECONDS, budget_s: float | None = None) -> dict:
+               hang_seconds: float = HANG_SECONDS, budget_s: float | None = None, start: int = 0) -> dict:
     """Run ``n`` generated cases for one target (fewer if ``budget_s`` of wall time runs out first).
+
+    Case ``i`` is the ``i``-th of the sequence seeded by ``(target, seed)`` whatever else runs: ``start``
+    generates and skips the first ``start`` cases, so cases ``start .. n-1`` of one sequence can be split over
+    worker processes (:func:`benchmark` with ``jobs``) and still be the same cases.
 
     Parameters
     ----------
@@ -580,6 +595,8 @@ def run_target(target: str, n: int, *, seed: int = 0, main: Callable | None = No
         CPU seconds after which a case is a hang.
     budget_s : float, optional
         Stop starting new cases after this many wall seconds (the counts say how many ran).
+    start : int, default 0
+        Index of the first case run (the earlier ones are generated and skipped).
 
     Returns
     -------
@@ -595,21 +612,26 @@ def run_target(target: str, n: int, *, seed: int = 0, main: Callable | None = No
     in_process = target in ("parser", "spec")
     if not in_process and main is None:
         main = _cli_main()
-    start = time.perf_counter()
+    first, t_start = int(start), time.perf_counter()
     with contextlib.ExitStack() as stack:
         if workdir is None and not in_process:
             workdir = make_workdir(stack.enter_context(tempfile.TemporaryDirectory(prefix="stabtools-rel-")))
         for i in range(n):
-            if budget_s is not None and time.perf_counter() - start > budget_s:
+            case, shown = _case(target, rng, workdir, i)
+            if i < first:
+                continue
+            if budget_s is not None and time.perf_counter() - t_start > budget_s:
                 stats["budget_exhausted"] = True
                 break
-            case, shown = _case(target, rng, workdir, i)
             _OUTCOME.update(accepted=False, stderr="")
             t0, c0 = time.perf_counter(), time.process_time()
+            fired = {"fired": False}
             try:
-                with _time_limit(hang_seconds):
+                with _time_limit(hang_seconds) as fired:
                     failure = _check(target, main, case)
             except _Hang:
+                fired["fired"] = True
+            if fired["fired"]:
                 failure = f"hang > {hang_seconds:g} s"
                 stats["hangs"] += 1
             cpu, wall = time.process_time() - c0, time.perf_counter() - t0
@@ -645,6 +667,8 @@ def _case(target: str, rng: random.Random, workdir: str | None, i: int) -> tuple
         argv, what = report_spec_argv(rng, workdir, i)
         return argv, f"{' '.join(argv)} [{what}]"
     argv = generate_argv(target, rng, workdir)
+    if target == "simulate":  # a run the engine would take longer than half a hang for is refused by its estimate
+        argv += ["--limit", f"max_seconds={SIMULATE_MAX_SECONDS}"]
     return argv, " ".join(argv)
 
 
@@ -659,7 +683,8 @@ def _check(target: str, main, case) -> str | None:
         return run_case(main, case, warnings_allowed=True)
 
 
-def benchmark(*, quick: bool = False, cases: int | None = None, targets=TARGETS) -> dict:
+def benchmark(*, quick: bool = False, cases: int | None = None, targets=TARGETS, jobs: int = 1,
+              seed: int = 0) -> dict:
     """Run the reliability cases and return flat ``reliability.<target>.*`` figures.
 
     Parameters
@@ -671,22 +696,85 @@ def benchmark(*, quick: bool = False, cases: int | None = None, targets=TARGETS)
         ``STABTOOLS_RELIABILITY_SECONDS`` caps each target's wall time (the figures give the cases that ran).
     targets : sequence of str
         Subset of :data:`TARGETS`.
+    jobs : int, default 1
+        Worker processes (``STABTOOLS_RELIABILITY_JOBS`` too).  With ``jobs > 1`` each target's case sequence
+        is cut into ``jobs`` consecutive slices run by a pool of fresh (spawned) processes: the same cases as
+        with one process (:func:`run_target` ``start``), the counts summed, the slowest case the slowest of
+        all; the wall-time budget then applies to each slice.
+    seed : int, default 0
+        Seed of every target's case sequence.
 
     Returns
     -------
     dict
-        ``reliability.<target>.<figure>`` for each figure of :func:`run_target`, ``.wall_s``,
-        ``reliability.sentinel_ok`` and ``reliability.total_failures``.
+        ``reliability.<target>.<figure>`` for each figure of :func:`run_target`, ``.wall_s`` (the wall time
+        its cases took, summed over slices), ``reliability.jobs``, ``reliability.sentinel_ok`` and
+        ``reliability.total_failures``.
+
+    Raises
+    ------
+    ParameterError
+        For ``jobs < 1`` or an unknown target.
     """
+    from stabtools.core.errors import ParameterError
+
     n = cases or int(os.environ.get("STABTOOLS_RELIABILITY_CASES", "0")) or (20 if quick else 10_000)
     budget = float(os.environ.get("STABTOOLS_RELIABILITY_SECONDS", "0")) or None
+    jobs = int(os.environ.get("STABTOOLS_RELIABILITY_JOBS", "0")) or jobs
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ParameterError(f"The 'jobs' parameter must be an integer >= 1. Got {jobs!r} instead.")
+    unknown = [t for t in targets if t not in TARGETS]
+    if unknown:
+        raise ParameterError(f"unknown reliability target '{str(unknown[0])[:40]}'; choose from {', '.join(TARGETS)}")
+    slices = [(t, lo, min(n, lo + -(-n // jobs))) for t in targets for lo in range(0, n, -(-n // jobs))]
+    if jobs == 1:
+        results = [_run_slice(*task, seed, budget) for task in slices]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            results = list(pool.map(_run_slice, *zip(*slices, strict=True), [seed] * len(slices),
+                                    [budget] * len(slices)))
     out: dict = {}
     for target in targets:
-        t0 = time.perf_counter()
-        stats = run_target(target, n, budget_s=budget)
-        for key, value in stats.items():
+        parts = [r for (t, _, _), r in zip(slices, results, strict=True) if t == target]
+        for key, value in merge_stats([p["stats"] for p in parts]).items():
             out[f"reliability.{target}.{key}"] = value
-        out[f"reliability.{target}.wall_s"] = time.perf_counter() - t0
-    out["reliability.sentinel_ok"] = not SENTINEL
+        out[f"reliability.{target}.wall_s"] = sum(p["wall_s"] for p in parts)
+    out["reliability.jobs"] = jobs
+    out["reliability.sentinel_ok"] = all(r["sentinel_ok"] for r in results)
     out["reliability.total_failures"] = sum(v for k, v in out.items() if k.endswith(".failures"))
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
+
+
+def _run_slice(target: str, start: int, stop: int, seed: int, budget: float | None) -> dict:
+    """Cases ``start .. stop-1`` of one target (a worker's task): its figures, wall time and sentinel."""
+    t0 = time.perf_counter()
+    stats = run_target(target, stop, seed=seed, budget_s=budget, start=start)
+    return {"stats": stats, "wall_s": time.perf_counter() - t0, "sentinel_ok": not SENTINEL}
+
+
+def merge_stats(parts: list[dict]) -> dict:
+    """The figures of one target from the figures of its consecutive slices (:func:`run_target` results).
+
+    Parameters
+    ----------
+    parts : list of dict
+        In case order.
+
+    Returns
+    -------
+    dict
+        Counts summed; ``slowest_*`` of the slowest slice; ``budget_exhausted`` if any slice ran out; the
+        first five ``examples`` in case order.
+    """
+    out = dict(parts[0])
+    for key in ("cases", "accepted", "failures", "tracebacks", "hangs", "bad_json"):
+        out[key] = sum(p[key] for p in parts)
+    slow = max(parts, key=lambda p: p["slowest_s"])
+    for key in ("slowest_s", "slowest_wall_s", "slowest_case"):
+        out[key] = slow[key]
+    out["budget_exhausted"] = any(p["budget_exhausted"] for p in parts)
+    out["examples"] = [e for p in parts for e in p["examples"]][:5]
+    return out

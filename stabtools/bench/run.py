@@ -21,7 +21,7 @@ __all__ = ["AREAS", "run_benchmarks"]
 AREAS = ("linear", "regions", "worstcase", "sim", "experiments", "report", "reliability", "sweep", "sumo")
 
 
-def run_benchmarks(areas=AREAS, *, quick: bool = False) -> dict:
+def run_benchmarks(areas=AREAS, *, quick: bool = False, jobs: int = 1) -> dict:
     """Run the benchmarks of ``areas`` and return one flat dict (plus ``meta``).
 
     Parameters
@@ -30,6 +30,8 @@ def run_benchmarks(areas=AREAS, *, quick: bool = False) -> dict:
         Benchmark areas (modules of :mod:`stabtools.bench`).
     quick : bool, default False
         Smaller problems (a smoke run).
+    jobs : int, default 1
+        Worker processes, for the areas whose ``benchmark`` takes ``jobs`` (``reliability``).
 
     Returns
     -------
@@ -45,6 +47,8 @@ def run_benchmarks(areas=AREAS, *, quick: bool = False) -> dict:
         t0 = time.perf_counter()
         mod = importlib.import_module(f"stabtools.bench.{area}")
         kwargs = {"quick": True} if quick and "quick" in mod.benchmark.__code__.co_varnames else {}
+        if jobs != 1 and "jobs" in mod.benchmark.__code__.co_varnames:
+            kwargs["jobs"] = jobs
         out.update(mod.benchmark(**kwargs))
         out[f"{area}.bench_wall_s"] = time.perf_counter() - t0
     return out

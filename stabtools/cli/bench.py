@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from stabtools.cli._common import print_json, print_table
+from stabtools.cli._common import integer, print_json, print_table
 from stabtools.core.errors import ParameterError
 
 HELP = "measure the toolbox's speed and memory figures (all in one run)"
@@ -17,16 +17,20 @@ def add_arguments(parser) -> None:
     parser.add_argument("--only", action="append", choices=AREA_CHOICES, metavar="AREA",
                         help="restrict to an area (repeatable): " + ", ".join(AREA_CHOICES))
     parser.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
+    parser.add_argument("--jobs", type=integer, default=1,
+                        help="worker processes for the reliability cases (default 1; same cases, same counts)")
 
 
 def run(args) -> int:
     from stabtools.bench.run import AREAS, run_benchmarks
 
+    if args.jobs < 1:
+        raise ParameterError(f"--jobs must be >= 1. Got {args.jobs} instead.")
     only = tuple(dict.fromkeys(args.only)) if args.only else AREAS
     bad = [a for a in only if a not in AREAS]
     if bad:
         raise ParameterError(f"--only: unknown area '{bad[0][:40]}'; choose from {', '.join(AREAS)}")
-    out = run_benchmarks(only, quick=args.quick)
+    out = run_benchmarks(only, quick=args.quick, jobs=args.jobs)
     if args.json:
         print_json(out)
     else:
