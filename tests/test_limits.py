@@ -174,3 +174,13 @@ def test_time_limit_refuses_before_the_run_cli_and_api_alike(capsys):
     assert str(exc.value) == err.strip().removeprefix("stabtools: error: ")
     # the default (600 s) lets the same run through to the engine: the estimate alone is below it
     assert DEFAULT_LIMITS.max_seconds == 600
+
+
+def test_spec_text_depth_skips_quotes_and_comments():
+    """Brackets inside quoted strings and after a ``#`` comment do not count; 17 real nested arrays exceed the
+    default max_spec_depth = 16 (counted by hand)."""
+    assert check_spec_text("a = '[[[[#' # [[[[[[[[[[[[[[[[[[[[\nb = \"#[[[\"\n") is not None
+    with pytest.raises(ParameterError, match="17 nested arrays/inline tables; limit 16"):
+        check_spec_text("a = " + "[" * 17 + "1" + "]" * 17 + "  # ok\n")
+    with pytest.raises(ParameterError, match=r"deep at spec\.a\[0\]\[0\]"):
+        check_nesting({"a": [[[[[[[[[[[[[[[[[1]]]]]]]]]]]]]]]]]})

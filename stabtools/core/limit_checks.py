@@ -12,7 +12,9 @@ May import: :mod:`stabtools.core.errors`, :mod:`stabtools.core.limit_values` and
 
 from __future__ import annotations
 
+import functools
 import math
+import re
 from collections.abc import Mapping
 
 from stabtools.core.errors import ParameterError
@@ -406,7 +408,8 @@ def check_sweep(field: str, n, *, limits: Limits | None = None, command: str = "
 def _bracket_depth(text: str, opening: str, closing: str, *, quotes: str = "") -> int:
     depth = best = 0
     quote = None
-    for ch in text:
+    for m in _special_chars(opening + closing + quotes).finditer(text):  # only brackets and quotes matter
+        ch = m.group()
         if quote:
             if ch == quote:
                 quote = None
@@ -419,6 +422,11 @@ def _bracket_depth(text: str, opening: str, closing: str, *, quotes: str = "") -
         elif ch in closing:
             depth = max(0, depth - 1)
     return best
+
+
+@functools.lru_cache(maxsize=8)
+def _special_chars(chars: str) -> re.Pattern:
+    return re.compile("[" + re.escape(chars) + "]")
 
 
 def check_expression_text(text: str, *, limits: Limits | None = None, field: str = "expression") -> str:
@@ -496,6 +504,9 @@ def check_spec_text(text: str, *, limits: Limits | None = None, field: str = "sp
 def _strip_toml_comments(text: str) -> str:
     out = []
     for line in text.splitlines():
+        if "#" not in line:
+            out.append(line)
+            continue
         quote = None
         for i, ch in enumerate(line):
             if quote:
@@ -534,20 +545,30 @@ def check_nesting(obj, *, limits: Limits | None = None, field: str = "spec") -> 
     """
     lim = _limits(limits)
     best = 0
-    stack: list[tuple[object, int, str]] = [(obj, 0, field)]
+    # a node's path is kept as (parent's path, ".key" or "[i]") and written out only for the message
+    stack: list[tuple[object, int, tuple]] = [(obj, 0, (None, field))]
     while stack:
-        node, depth, path = stack.pop()
+        node, depth, where = stack.pop()
         if isinstance(node, Mapping):
-            items = [(v, f"{path}.{k}") for k, v in node.items()]
+            items = [(v, (where, f".{k}")) for k, v in node.items()]
         elif isinstance(node, list | tuple):
-            items = [(v, f"{path}[{i}]") for i, v in enumerate(node)]
+            items = [(v, (where, f"[{i}]")) for i, v in enumerate(node)]
         else:
             continue
         depth += 1
         best = max(best, depth)
         if depth > lim.max_spec_depth:
+            path = _path_text(where)
             shown = path if len(path) <= 80 else path[:77] + "..."
             raise ParameterError(f"{field}: nested more than {lim.max_spec_depth} tables/arrays deep at {shown} "
                                  f"(--limit max_spec_depth=...)")
-        stack.extend((v, depth, p) for v, p in items)
+        stack.extend((v, depth, w) for v, w in items)
     return best
+
+
+def _path_text(where: tuple) -> str:
+    parts = []
+    while where is not None:
+        where, part = where
+        parts.append(part)
+    return "".join(reversed(parts))
