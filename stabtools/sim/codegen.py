@@ -30,9 +30,13 @@ __all__ = ["LawSource", "UnsupportedLaw", "law_source"]
 
 _BINARY = {
     np.add: "({0} + {1})", np.subtract: "({0} - {1})", np.multiply: "({0} * {1})", np.divide: "({0} / {1})",
-    np.power: "({0} ** {1})", np.maximum: "_fmax({0}, {1})", np.minimum: "_fmin({0}, {1})",
-    np.heaviside: "_heaviside({0}, {1})",
+    np.power: "({0} ** {1})", np.maximum: "({0} if (({0} >= {1}) | ({0} != {0})) else {1})",
+    np.minimum: "({0} if (({0} <= {1}) | ({0} != {0})) else {1})",
+    np.heaviside: "({0} if {0} != {0} else ({1} if {0} == 0.0 else (0.0 if {0} < 0.0 else 1.0)))",
 }
+# max/min/Heaviside as expressions, not calls (numpy's NaN rules: a NaN operand is the result; Heaviside's
+# second argument at 0): inside the kernel's large function LLVM does not inline helper calls, and a call
+# keeps a law loop from being vectorised
 _UNARY = {
     np.negative: "(-{0})", np.sqrt: "math.sqrt({0})", np.absolute: "abs({0})", np.exp: "math.exp({0})",
     np.log: "math.log({0})", np.tanh: "math.tanh({0})", np.sinh: "math.sinh({0})", np.cosh: "math.cosh({0})",
@@ -53,10 +57,17 @@ class LawSource:
 
     Attributes
     ----------
-    body : str
-        Unindented statements computing ``acc`` [m/s²] for one vehicle from ``sk``, ``dk``, ``vk`` (its gap,
-        relative speed and speed), dispatched on its group ``g`` (``if g == 0: … else: …``) when the batch has
-        several laws; ``r`` is the vehicle's index inside its group (for ``P`` and ``D``).
+    bodies : tuple of str
+        Per law group: unindented statements computing ``acc`` [m/s²] for the ``k``-th vehicle of the group in
+        a ring from ``sk``, ``dk``, ``vk`` (its gap, relative speed and speed).  Uniform constants are local
+        names (``cst<j>`` = ``C[j]``, bound once per kernel call by :attr:`prelude`), per-vehicle and
+        scheduled values are read as ``par<j>[k]`` / ``dyn<j>[k]`` from views that :attr:`heads` cut for the
+        ring, so the vehicle loops hold no loop-invariant loads and only contiguous, non-negative indices.
+    heads : tuple of str
+        Per law group: unindented statements cutting those views (``par<j> = P[pof<j> + r0:…]``) for the
+        ring's ``n`` members of the group, whose first has index ``r0`` inside its group.
+    prelude : str
+        Unindented statements binding ``cst<j>``, ``pof<j>`` = ``po[j]`` and ``dof<j>`` = ``do[j]``.
     P, C : ndarray
         Per-vehicle constants (flat, ``po`` offsets) and uniform constants (one value each).
     po : ndarray of intp
@@ -69,7 +80,9 @@ class LawSource:
         Names of the operations that are not (``"tanh"``, ``"power"``, …).
     """
 
-    body: str
+    bodies: tuple
+    heads: tuple
+    prelude: str
     P: np.ndarray
     C: np.ndarray
     po: np.ndarray
@@ -78,14 +91,19 @@ class LawSource:
     inexact_ops: tuple = ()
 
     @property
+    def body(self) -> str:
+        """All groups' statements, one ``# group <g>`` section each (the text the kernel is keyed by)."""
+        return "".join(f"# group {g}\n{h}{b}" for g, (h, b) in enumerate(zip(self.heads, self.bodies, strict=True)))
+
+    @property
     def key(self) -> str:
         """Hash of the generated source (the kernel's cache key)."""
-        return hashlib.sha256(self.body.encode()).hexdigest()[:20]
+        return hashlib.sha256((self.prelude + self.body).encode()).hexdigest()[:20]
 
 
 def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarray],
                dynamics: list[dict]) -> LawSource:
-    """Print the group programs as scalar statements for one vehicle, one branch per group.
+    """Print the group programs as scalar statements for one vehicle, one block per group.
 
     Parameters
     ----------
@@ -111,28 +129,34 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
     c_vals: list[float] = []
     dyn_bufs: list[np.ndarray] = []
     inexact: set[str] = set()
-    lines: list[str] = []  # unindented; the kernel template indents them into its vehicle loop
+    bodies: list[str] = []  # unindented; the kernel template indents each into its group's vehicle loop
+    heads: list[str] = []
     for g, prog in enumerate(programs):
         names: dict[int, str] = dict(states[g])
         out = outs[g]
         names[id(out)] = "acc"
+        head: list[str] = []
         for buf in dynamics[g].values():
-            names[id(buf)] = f"D[do[{len(dyn_bufs)}] + r]"
+            j = len(dyn_bufs)
+            names[id(buf)] = f"dyn{j}[k]"
+            head.append(f"dyn{j} = D[dof{j} + r0:dof{j} + r0 + n]")
             dyn_bufs.append(buf)
         for j, buf in enumerate(prog._owned):
             names[id(buf)] = f"t{j}"
         body: list[str] = []
 
-        def ref(arr, names=names, prog=prog):
+        def ref(arr, names=names, prog=prog, head=head):
             hit = names.get(id(arr))
             if hit is not None:
                 return hit
             arr_ = np.asarray(arr, dtype=float)
             if arr_.ndim == 0:
-                names[id(arr)] = f"C[{len(c_vals)}]"
+                names[id(arr)] = f"cst{len(c_vals)}"
                 c_vals.append(float(arr_))
             elif arr_.shape == (prog.n,):
-                names[id(arr)] = f"P[po[{len(p_parts)}] + r]"
+                j = len(p_parts)
+                names[id(arr)] = f"par{j}[k]"
+                head.append(f"par{j} = P[pof{j} + r0:pof{j} + r0 + n]")
                 p_parts.append(np.ascontiguousarray(arr_))
             else:
                 raise UnsupportedLaw(f"operand of shape {arr_.shape}")
@@ -150,13 +174,15 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
             if func not in _EXACT:
                 inexact.add(getattr(func, "__name__", str(func)))
             body.append(f"{ref(dst)} = {expr}")
-        if len(programs) > 1:
-            lines.append(f"{'if' if g == 0 else 'elif'} g == {g}:" if g < len(programs) - 1 else "else:")
-            lines.extend(f"    {b}" for b in body)
-        else:
-            lines.extend(body)
+        bodies.append("\n".join(body) + "\n")
+        heads.append("".join(f"{h}\n" for h in head))
+    prelude = "".join([*(f"cst{j} = C[{j}]\n" for j in range(len(c_vals))),
+                       *(f"pof{j} = po[{j}]\n" for j in range(len(p_parts))),
+                       *(f"dof{j} = do[{j}]\n" for j in range(len(dyn_bufs)))])
     po = np.cumsum([0] + [p.size for p in p_parts])[:-1].astype(np.intp)
     P = np.concatenate(p_parts) if p_parts else np.zeros(1)
     C = np.array(c_vals if c_vals else [0.0])
-    return LawSource(body="\n".join(lines) + "\n", P=P, C=C, po=po, dynamic=dyn_bufs,
+    if not p_parts:
+        po = np.zeros(1, np.intp)
+    return LawSource(bodies=tuple(bodies), heads=tuple(heads), prelude=prelude, P=P, C=C, po=po, dynamic=dyn_bufs,
                      exact=not inexact, inexact_ops=tuple(sorted(inexact)))

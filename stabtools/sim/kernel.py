@@ -10,14 +10,18 @@ so for correctly rounded laws it is bit-identical to the reference.
 
 Layout: ring order, each ring's vehicles contiguous and the batch outer (the engine's flat, group-sorted
 arrays are converted before the run and written back after it).  Rings are independent, so every step runs
-each ring in turn through its whole step in one pass per phase: gaps and collision check (a collided scenario
-is frozen and parked exactly as in the numpy engine, then skipped), one fused per-vehicle loop for min gap,
-relative speed, TTC histogram, window speed sum and the law (one branch per law group), the acceleration
-clamp, the decimated speed statistics every ``k_stat`` steps, the recorded samples every ``k_rec`` steps
-(into the chunk buffers of :class:`~stabtools.sim.engine._Recorder`, streamed to disk between chunks when
-``record_to`` is given), energy, and the update with the speed clamp.  Per element the floating-point
-operations and their order are the numpy engine's.  A non-finite state is reported as the numpy engine
-reports it (the lowest phase — gap, acceleration, speed — then the lowest flat slot, of that step).
+each ring in turn through its whole step, phase by phase, each phase one loop over per-ring array views
+(contiguous, non-negative indices, no per-vehicle branches: LLVM vectorises them): gaps and relative speeds
+with a count of non-positive gaps (a collided scenario is frozen and parked exactly as in the numpy engine,
+then skipped), min gap with a count of TTC candidates (the histogram is filled only when there is one), the
+window speed sum, the laws (the ring's state gathered in law-group order, one loop per group, scattered
+back), the acceleration clamp (only when a count says a value is out of bounds), the decimated speed
+statistics every ``k_stat`` steps, the recorded samples every ``k_rec`` steps (into the chunk buffers of
+:class:`~stabtools.sim.engine._Recorder`, streamed to disk between chunks when ``record_to`` is given),
+energy, and the update with the speed clamp (clamps counted, non-finite speeds noted from the raw values).
+Per element the floating-point operations and their order are the numpy engine's.  A non-finite state is
+reported as the numpy engine reports it (the lowest phase — gap, acceleration, speed — then the lowest flat
+slot, of that step).
 
 Attack schedules stay in Python: the run is split into chunks between the steps
 where a schedule value changes, and the numpy engine's own code (:meth:`_Engine._apply_schedules`) sets the
@@ -53,7 +57,7 @@ from stabtools.sim.schedules import CallableSchedule
 
 __all__ = ["cache_dir", "numba_available", "kernel_for", "kernel_is_compiled", "numba_loop", "KernelUnavailable"]
 
-_TEMPLATE_VERSION = "5"
+_TEMPLATE_VERSION = "6"
 
 
 class KernelUnavailable(Exception):
@@ -231,13 +235,28 @@ def _finite(x):
 
 @njit(**_OPTS)
 def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_warm, n_m0, n_m1, k_stat, k_rec,
-        j0, nb, m, X, V, off, grp, loc, fol, slot, thr, hist, hist_f, min_gap, vsum, speed_clamped, accel_clamped,
-        sstd, samp, rec_x, rec_v, rec_s, rec_a, dead_scen, death_step, frozen, park, P, po, C, D, do, err, errval,
-        s, a, row2, e_kind, ec, e_total, e_dist):
-    # Layout: ring order, ring b's vehicles contiguous at [b*m, (b+1)*m) of X, V, off, grp, loc, fol, slot,
-    # min_gap, vsum, e_total, e_dist; s, a, row2 are per-ring scratch (m).  Rings are independent, so each ring
-    # runs its whole step (gaps, collision, statistics, law, clamps, outputs, update) before the next: per
-    # element the floating-point operations and their order are the numpy engine's.
+        j0, nb, m, X, V, off, mem, gst, gr0, fol, slot, thr, hist, hist_f, min_gap, vsum, speed_clamped,
+        accel_clamped, sstd, samp, rec_x, rec_v, rec_s, rec_a, dead_scen, death_step, frozen, park, P, po, C, D, do,
+        err, errval, e_kind, ec, e_total, e_dist):
+    # Layout: ring order, ring b's vehicles contiguous at [b*m, (b+1)*m) of X, V, off, mem, fol, slot, min_gap,
+    # vsum, e_total, e_dist; mem[b*m:(b+1)*m] lists ring b's vehicles sorted by law group (group g at
+    # [gst[b, g], gst[b, g+1]), its first member has index gr0[b, g] inside the group).  Rings are independent,
+    # so each ring runs its whole step (gaps, collision, statistics, law, clamps, outputs, update) before the
+    # next, in phase loops without per-vehicle branches over per-ring views (contiguous, non-negative indices:
+    # LLVM vectorises them); the rare paths (collision, TTC candidates, clamps, non-finite values) run only
+    # when a phase's counts say so.  Per element the floating-point operations and their order are the numpy
+    # engine's.
+    # per-ring scratch rows, separate allocations (LLVM vectorises loops over them, not over rows of one array)
+    s = np.zeros(m)
+    dv = np.zeros(m)
+    a = np.zeros(m)
+    row2 = np.zeros(m)
+    wr = np.zeros(m)
+    sg = np.zeros(m)
+    dg = np.zeros(m)
+    vg = np.zeros(m)
+    ag = np.zeros(m)
+{PRELUDE}
     n_thr = thr.shape[0]
     half = 0.5 * dt
     # a frozen scenario's acceleration is 0; the numpy engine clamps (and counts) it when 0 is out of bounds
@@ -253,16 +272,22 @@ def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_wa
         do_e = e_kind > 0 and in_win and step < n_m1
         for b in range(nb):
             base = b * m
+            Xb = X[base:base + m]
+            Vb = V[base:base + m]
             if not dead_scen[b]:
-                # gaps s_i = x_{i-1} - x_i - l_{i-1} (+ L for vehicle 0)
-                g0 = (X[base + m - 1] - X[base]) + off[base]
+                # gaps s_i = x_{i-1} - x_i - l_{i-1} (+ L for vehicle 0), relative speeds, count of gaps <= 0
+                offb = off[base:base + m]
+                g0 = (Xb[m - 1] - Xb[0]) + offb[0]
                 s[0] = g0
-                hit = not g0 > 0.0
+                dv[0] = Vb[m - 1] - Vb[0]
+                n_hit = 0
                 for i in range(1, m):
-                    gi = (X[base + i - 1] - X[base + i]) + off[base + i]
+                    gi = (Xb[i - 1] - Xb[i]) + offb[i]
                     s[i] = gi
-                    hit = hit | (not gi > 0.0)
-                if hit:
+                    dv[i] = Vb[i - 1] - Vb[i]
+                    if not gi > 0.0:
+                        n_hit += 1
+                if n_hit > 0 or not g0 > 0.0:
                     nan = False
                     for i in range(m):
                         if s[i] != s[i]:
@@ -274,11 +299,11 @@ def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_wa
                         continue
                     # collision: freeze the scenario and park it (equal gaps, standstill)
                     for i in range(m):
-                        frozen[0, b, i] = X[base + i]
-                        frozen[1, b, i] = V[base + i]
+                        frozen[0, b, i] = Xb[i]
+                        frozen[1, b, i] = Vb[i]
                         frozen[2, b, i] = s[i]
-                        X[base + i] = park[b, i]
-                        V[base + i] = 0.0
+                        Xb[i] = park[b, i]
+                        Vb[i] = 0.0
                     death_step[b] = step
                     dead_scen[b] = True
             if dead_scen[b]:
@@ -294,59 +319,67 @@ def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_wa
                         rec_s[b, jr, i] = frozen[2, b, i]
                         rec_a[b, jr, i] = 0.0
                 continue
-            # per vehicle: min gap, relative speed, TTC histogram, window speed sum and the law
-            vlead = V[base + m - 1]
+            # min gap, and the TTC histogram when a candidate (s + T_max dv < 0) is present
+            mgb = min_gap[base:base + m]
+            n_ttc = 0
             for i in range(m):
-                q = base + i
                 sk = s[i]
-                vk = V[q]
-                dk = vlead - vk
-                vlead = vk
-                if sk < min_gap[q]:
-                    min_gap[q] = sk
-                if warm and dk * t_sel + sk < 0.0:
-                    ttc = sk / -dk
-                    j = 0
-                    while j < n_thr and thr[j] <= ttc:
-                        j += 1
-                    if j < n_thr:
-                        hist[b, j] += 1
-                        if fol[q]:
-                            hist_f[b, j] += 1
-                if in_win:
-                    vsum[q] = vsum[q] + vk
-                g = grp[q]
-                r = loc[q]
-                # the laws, generated from their sympy expressions
+                mg = mgb[i]
+                mgb[i] = sk if sk < mg else mg
+                if dv[i] * t_sel + sk < 0.0:
+                    n_ttc += 1
+            if warm and n_ttc > 0:
+                for i in range(m):
+                    sk = s[i]
+                    dk = dv[i]
+                    if dk * t_sel + sk < 0.0:
+                        ttc = sk / -dk
+                        j = 0
+                        while j < n_thr and thr[j] <= ttc:
+                            j += 1
+                        if j < n_thr:
+                            hist[b, j] += 1
+                            if fol[base + i]:
+                                hist_f[b, j] += 1
+            if in_win:
+                vsb = vsum[base:base + m]
+                for i in range(m):
+                    vsb[i] = vsb[i] + Vb[i]
+            # the laws, generated from their sympy expressions, one loop per law group
 {LAWS}
-                a[i] = acc
             if has_ab:
-                bad = False
+                n_out = 0
                 for i in range(m):
                     ak = a[i]
-                    if ak < a_lo:
-                        if ak == -np.inf:
+                    if not ((ak >= a_lo) & (ak <= a_hi)):
+                        n_out += 1
+                if n_out > 0:
+                    bad = False
+                    for i in range(m):
+                        ak = a[i]
+                        if ak < a_lo:
+                            if ak == -np.inf:
+                                _note(err, errval, 2, slot[base + i], ak)
+                                bad = True
+                            accel_clamped[b] += 1
+                            a[i] = a_lo
+                        elif ak > a_hi:
+                            if ak == np.inf:
+                                _note(err, errval, 2, slot[base + i], ak)
+                                bad = True
+                            accel_clamped[b] += 1
+                            a[i] = a_hi
+                        elif ak != ak:
                             _note(err, errval, 2, slot[base + i], ak)
                             bad = True
-                        accel_clamped[b] += 1
-                        a[i] = a_lo
-                    elif ak > a_hi:
-                        if ak == np.inf:
-                            _note(err, errval, 2, slot[base + i], ak)
-                            bad = True
-                        accel_clamped[b] += 1
-                        a[i] = a_hi
-                    elif ak != ak:
-                        _note(err, errval, 2, slot[base + i], ak)
-                        bad = True
-                if bad:
-                    continue
+                    if bad:
+                        continue
             # decimated statistics (numpy's mean: pairwise sum / m) and recording
             if do_stat:
                 mean = (0.0 + _pairwise(V, base, m)) / m
                 amax = 0.0
                 for i in range(m):
-                    dev = V[base + i] - mean
+                    dev = Vb[i] - mean
                     row2[i] = dev * dev
                     if abs(dev) > amax:
                         amax = abs(dev)
@@ -354,8 +387,8 @@ def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_wa
                 samp[b, js] = amax
             if do_rec:
                 for i in range(m):
-                    rec_x[b, jr, i] = X[base + i]
-                    rec_v[b, jr, i] = V[base + i]
+                    rec_x[b, jr, i] = Xb[i]
+                    rec_v[b, jr, i] = Vb[i]
                     rec_s[b, jr, i] = s[i]
                     rec_a[b, jr, i] = a[i]
             if last:
@@ -371,30 +404,38 @@ def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_wa
                         rt = _rate_cpem(vk, a[i], ec)
                     e_total[q] = e_total[q] + rt * dt
                     e_dist[q] = e_dist[q] + vk * dt
-            # update: x += v dt, v = clip(v + a dt) (Euler) or v_new = clip(a dt + v), x += (v + v_new) dt/2
-            for i in range(m):
-                q = base + i
-                vk = V[q]
-                if euler:
-                    X[q] = X[q] + vk * dt
+            # update: x += v dt, v = clip(v + a dt) (Euler) or v_new = clip(a dt + v), x += (v + v_new) dt/2;
+            # clamps counted (w < 0 or w > v_max; NaN is neither), non-finite speeds noted from the raw values
+            n_cl = 0
+            n_nf = 0
+            if euler:
+                for i in range(m):
+                    vk = Vb[i]
+                    Xb[i] = Xb[i] + vk * dt
                     w = vk + a[i] * dt
-                else:
+                    wr[i] = w
+                    if (w < 0.0) | (w > v_max):
+                        n_cl += 1
+                    if not abs(w) < np.inf:
+                        n_nf += 1
+                    Vb[i] = 0.0 if w < 0.0 else (v_max if w > v_max else w)
+            else:
+                for i in range(m):
+                    vk = Vb[i]
                     w = a[i] * dt + vk
-                if w < 0.0:
-                    if w == -np.inf:
-                        _note(err, errval, 3, slot[q], w)
-                    speed_clamped[b] += 1
-                    w = 0.0
-                elif w > v_max:
-                    if w == np.inf:
-                        _note(err, errval, 3, slot[q], w)
-                    speed_clamped[b] += 1
-                    w = v_max
-                elif w != w:
-                    _note(err, errval, 3, slot[q], w)
-                if not euler:
-                    X[q] = X[q] + (vk + w) * half
-                V[q] = w
+                    wr[i] = w
+                    if (w < 0.0) | (w > v_max):
+                        n_cl += 1
+                    if not abs(w) < np.inf:
+                        n_nf += 1
+                    wc = 0.0 if w < 0.0 else (v_max if w > v_max else w)
+                    Xb[i] = Xb[i] + (vk + wc) * half
+                    Vb[i] = wc
+            speed_clamped[b] += n_cl
+            if n_nf > 0:
+                for i in range(m):
+                    if not _finite(wr[i]):
+                        _note(err, errval, 3, slot[base + i], wr[i])
         if err[0] != 0:
             err[1] = step
             return
@@ -414,11 +455,61 @@ def _write_once(path: pathlib.Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+_ONE_GROUP = """r0 = gr0[b, 0]
+n = m
+{HEAD}for k in range(m):
+    sk = s[k]
+    dk = dv[k]
+    vk = Vb[k]
+{BODY}
+    a[k] = acc
+"""
+_GATHER = """memb = mem[base:base + m]
+for k in range(m):  # gather the state in group order
+    i = memb[k]
+    sg[k] = s[i]
+    dg[k] = dv[i]
+    vg[k] = Vb[i]
+"""
+_GROUP = """k0 = gst[b, {g}]
+k1 = gst[b, {g1}]
+r0 = gr0[b, {g}]
+n = k1 - k0
+sgg = sg[k0:k1]
+dgg = dg[k0:k1]
+vgg = vg[k0:k1]
+agg = ag[k0:k1]
+{HEAD}for k in range(n):  # group {g}
+    sk = sgg[k]
+    dk = dgg[k]
+    vk = vgg[k]
+{BODY}
+    agg[k] = acc
+"""
+_SCATTER = """for k in range(m):
+    a[memb[k]] = ag[k]
+"""
+
+
+def _law_loops(laws: LawSource) -> str:
+    """The law section of ``run``: one contiguous loop per law group (unindented)."""
+    def body(b):
+        return textwrap.indent(b.rstrip("\n"), " " * 4)
+
+    if len(laws.bodies) == 1:
+        return _ONE_GROUP.replace("{HEAD}", laws.heads[0]).replace("{BODY}", body(laws.bodies[0]))
+    loops = [_GROUP.replace("{g}", str(g)).replace("{g1}", str(g + 1)).replace("{HEAD}", h).replace("{BODY}", body(b))
+             for g, (h, b) in enumerate(zip(laws.heads, laws.bodies, strict=True))]
+    return _GATHER + "".join(loops) + _SCATTER
+
+
 def _kernel_text(laws: LawSource) -> tuple[str, str]:
     import hashlib
 
-    laws_text = textwrap.indent(laws.body.rstrip("\n"), " " * 16)
-    text = _HEADER.replace("{version}", _TEMPLATE_VERSION).replace("{LAWS}", laws_text)
+    laws_text = textwrap.indent(_law_loops(laws).rstrip("\n"), " " * 12)
+    prelude = textwrap.indent(laws.prelude.rstrip("\n"), " " * 4) if laws.prelude else ""
+    text = (_HEADER.replace("{version}", _TEMPLATE_VERSION).replace("{PRELUDE}", prelude)
+            .replace("{LAWS}", laws_text))
     return text, hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -523,6 +614,28 @@ def _schedule_bounds(eng, n_steps: int, dt: float) -> list[int]:
     return bounds
 
 
+def _group_layout(eng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each ring's vehicles sorted by law group, for the kernel's per-group law loops (vectorised, O(n)).
+
+    Returns ``mem`` (flat ``(batch·m,)``: ring ``b``'s ring-order vehicle indices in group order at
+    ``[b·m, (b+1)·m)``), ``gst`` (``(batch, G+1)``: where group ``g`` starts in that list) and ``gr0``
+    (``(batch, G)``: the index inside group ``g`` of the ring's first member; the others follow it, since the
+    engine orders every group's members by ring, then by position).
+    """
+    nb, m, n_g = eng.nb, eng.m, len(eng.programs)
+    starts = np.cumsum([0] + [p.n for p in eng.programs])
+    grp = (np.searchsorted(starts, eng.inv, side="right") - 1).astype(np.intp)  # group of each ring-order slot
+    loc = eng.inv - starts[grp]  # index inside its group
+    local = np.argsort(grp.reshape(nb, m), axis=1, kind="stable")
+    flat = (local + (np.arange(nb) * m)[:, None]).ravel()
+    counts = np.bincount(np.repeat(np.arange(nb), m) * n_g + grp, minlength=nb * n_g).reshape(nb, n_g)
+    gst = np.zeros((nb, n_g + 1), np.intp)
+    np.cumsum(counts, axis=1, out=gst[:, 1:])
+    first = flat.reshape(nb, m)[np.arange(nb)[:, None], np.minimum(gst[:, :-1], m - 1)]
+    gr0 = loc[first].astype(np.intp)
+    return local.ravel().astype(np.intp), gst, gr0
+
+
 def numba_loop(laws: LawSource):
     """A ``loop(engine, st)`` for :meth:`_Engine.run` that runs the compiled kernel.
 
@@ -546,9 +659,7 @@ def numba_loop(laws: LawSource):
         nb, m = eng.nb, eng.m
         n_steps, dt = st.n_steps, st.dt
         inv = eng.inv  # ring order -> flat slot
-        starts = np.cumsum([0] + [p.n for p in eng.programs])
-        grp = (np.searchsorted(starts, inv, side="right") - 1).astype(np.intp)
-        loc = (inv - starts[grp]).astype(np.intp)
+        mem, gst, gr0 = _group_layout(eng)
         X, V = eng.x[inv], eng.v[inv]
         off, fol = eng.offset[inv], eng.follower[inv]
         min_gap, vsum = st.min_gap[inv], st.vsum[inv]
@@ -560,7 +671,6 @@ def numba_loop(laws: LawSource):
         a_lo, a_hi = st.accel_bounds if st.accel_bounds is not None else (0.0, 0.0)
         err = np.zeros(3, np.int64)
         errval = np.zeros(1)
-        s, a, row2 = np.empty(m), np.empty(m), np.empty(m)
         keys = [None] * len(eng.schedules)
         if st.energy is None:
             e_kind, ec, e_total, e_dist = 0, np.zeros(1), np.zeros(1), np.zeros(1)
@@ -575,10 +685,10 @@ def numba_loop(laws: LawSource):
             bx, bv, bs, ba = rec.buffers(c0)
             run(c0, c1, n_steps, dt, st.v_max, st.scheme == "euler", float(a_lo), float(a_hi),
                 st.accel_bounds is not None, st.t_sel, st.n_warm, st.n_m0, st.n_m1, st.k_stat or 0,
-                st.k_rec or 0, rec.j0, nb, m, X, V, off, grp, loc, fol, inv, eng.thresholds, st.hist, st.hist_f,
-                min_gap, vsum, st.speed_clamped, st.accel_clamped, st.sstd, st.samp, bx, bv, bs, ba,
+                st.k_rec or 0, rec.j0, nb, m, X, V, off, mem, gst, gr0, fol, inv, eng.thresholds, st.hist,
+                st.hist_f, min_gap, vsum, st.speed_clamped, st.accel_clamped, st.sstd, st.samp, bx, bv, bs, ba,
                 st.dead_scen, st.death_step, st.frozen, st.park, laws.P, laws.po, laws.C, D, do, err, errval,
-                s, a, row2, e_kind, ec, e_total, e_dist)
+                e_kind, ec, e_total, e_dist)
             if err[0]:
                 step = int(err[1])
                 what = {1: "gap", 2: "acceleration", 3: "speed"}[int(err[0])]
