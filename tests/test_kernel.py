@@ -227,3 +227,19 @@ def test_nonfinite_state_error_is_the_numpy_engines(bounds):
         msgs.append(str(exc.value))
     assert msgs[0] == msgs[1]
     assert ("acceleration" if bounds else "speed") in msgs[0]
+
+
+def test_eager_compiles_whatever_the_size_and_keeps_auto_s_exactness_rule(monkeypatch):
+    # engine="eager" (the report's runs): the kernel even for a small run whose kernel "is not compiled yet"
+    # (auto takes numpy there, test above), the same floats as numpy; laws with inexact operations still run
+    # the numpy reference, as under auto.
+    import stabtools.sim.api as api
+
+    rings = exact_batch()[:1]
+    monkeypatch.setattr(api, "kernel_is_compiled", lambda laws: False)
+    eager = simulate(rings, duration=10.0, engine="eager", check_dt=False)
+    assert eager.engine == "numba"
+    assert_same(simulate(rings, duration=10.0, engine="numpy", check_dt=False), eager)
+    tanh = simulate(tanh_batch()[:1], duration=5.0, engine="eager", check_dt=False,
+                    initial=InitialCondition(speed=8.0, gap_noise=0.3))
+    assert tanh.engine == "numpy" and "tanh" in tanh.engine_note

@@ -113,7 +113,7 @@ __all__ = [
 TTC_THRESHOLDS = (1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
 SCHEMES = ("euler", "ballistic")
 #: Engines of :func:`simulate`.
-ENGINES = ("auto", "numba", "numpy")
+ENGINES = ("auto", "numba", "numpy", "eager")
 
 
 def _stride(value: float, dt: float, name: str) -> int:
@@ -196,7 +196,7 @@ def simulate(
         (:func:`euler_dt_bound`; ``scheme="euler"`` only).  The bound comes from the ring's eigenvalues,
         computed per Bloch wave number of the ring's periodic pattern (cost ``O(m p²)`` for a pattern of
         period ``p``; exact, see :func:`~stabtools.sim.initial.ring_modes`).
-    engine : {"auto", "numba", "numpy"}
+    engine : {"auto", "numba", "numpy", "eager"}
         ``"numpy"``: the reference engine (in-place numpy ufuncs).  ``"numba"``: the compiled kernel
         generated from the laws' sympy expressions (:mod:`stabtools.sim.kernel`; raises if it cannot run).
         ``"auto"`` (default): the compiled kernel when numba is importable, the laws compile and every law
@@ -204,7 +204,9 @@ def simulate(
         numpy, with the reason in :attr:`SimulationResult.engine_note`.  A :class:`CallableSchedule` always
         runs numpy under ``"auto"``, and so does a run of fewer than :data:`AUTO_COMPILE_WORK` vehicle-steps
         and fewer than :data:`AUTO_COMPILE_STEPS` steps whose kernel is not compiled yet (numba compiles a
-        kernel once per set of laws, ~30 s, cached on disk).
+        kernel once per set of laws, ~30 s, cached on disk).  ``"eager"``: as ``"auto"``, but compiles a missing
+        kernel whatever the run's size (for a caller that runs many small batches of the same laws, such as
+        the report; the results are the same, the engines being bit-identical where ``"auto"`` compiles).
     record_dtype : {"float64", "float32"}
         dtype of the recorded trajectories (``float32`` halves their memory; the run itself is float64).
     record_to : str or os.PathLike or None
@@ -346,7 +348,7 @@ def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0, steps: float
         return None, "numpy", ""
     try:
         laws = prepare_laws(eng)
-        if engine == "auto" and not laws.exact:
+        if engine in ("auto", "eager") and not laws.exact:
             raise KernelUnavailable(f"the law uses {', '.join(laws.inexact_ops)}, which the compiled kernel "
                                     "evaluates with the C library (may differ from numpy in the last bit); "
                                     "pass engine='numba' to use it anyway")
