@@ -27,6 +27,12 @@ from stabtools.studies.validation import near_neutral_rings, stable_reference_ri
 __all__ = ["SECTIONS", "initial_condition", "ring_factory"]
 
 
+#: Engine of the report's own simulate calls: the compiled kernel wherever it is bit-identical to the numpy
+#: reference, compiled once even for the small batches (energy, growth validation), which ``"auto"`` would run
+#: on numpy while their kernel is not cached yet; the numbers are the same either way.
+ENGINE = "eager"
+
+
 def initial_condition(spec) -> InitialCondition:
     """The spec's initial condition: uniform gaps (``ring.initial_gap`` fills the ring) plus its perturbation.
 
@@ -464,7 +470,8 @@ def _section_prediction(ctx) -> Section:
             labels.append(f"reference ({label})")
     sim = spec.simulation
     val = validate_growth(rings, amplitude=cfg.amplitude, duration=cfg.duration, dt=sim.dt, scheme=sim.scheme,
-                          tolerance=cfg.tolerance, abs_tolerance=cfg.abs_tolerance, seed=sim.seed, labels=labels)
+                          tolerance=cfg.tolerance, abs_tolerance=cfg.abs_tolerance, seed=sim.seed, labels=labels,
+                          engine=ENGINE)
     ctx.summary["prediction_vs_simulation"] = val.to_dict()
     header, rows = val.table()
     text = Text(
@@ -525,9 +532,9 @@ def _section_energy(ctx) -> Section:
             continue
         labels = [", ".join(f"{k}={v:g}" for k, v in setting.items()) for setting, _ in pairs]
         rings = [spec.ring_at()] + [ring for _, ring in pairs]
-        res = simulate(rings, initial=initial_condition(spec), energy=model, **common)
+        res = simulate(rings, initial=initial_condition(spec), energy=model, engine=ENGINE, **common)
         calm = simulate(rings, initial=InitialCondition(kind="equilibrium"), energy=model, check_dt=False,
-                        **common)
+                        engine=ENGINE, **common)
         unit = res.energy_summary(0)["per_100km_unit"]
         base = res.energy_summary(0)["ring"]["per_100km"]
         rows, changes, ring_change = [], {"ring": []}, {}

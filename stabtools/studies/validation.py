@@ -533,6 +533,7 @@ def validate_growth(
     seed: int = 0,
     labels: Sequence[str] | None = None,
     keep_result: bool = False,
+    engine: str = "auto",
 ) -> GrowthValidation:
     """Simulate each ring from its equilibrium plus a small perturbation; fit and compare the growth rate.
 
@@ -583,6 +584,8 @@ def validate_growth(
         One per ring (default ``"ring k"``).
     keep_result : bool, default False
         Keep the :class:`SimulationResult`.
+    engine : {"auto", "eager", "numba", "numpy"}, default "auto"
+        Simulation engine (:func:`~stabtools.sim.api.simulate`; the report passes ``"eager"``).
 
     Returns
     -------
@@ -623,7 +626,7 @@ def validate_growth(
     else:
         ic = InitialCondition(kind="equilibrium", gap_noise=amplitude, seed=seed)
     res = simulate(rings, duration=duration, dt=dt, scheme=scheme, initial=ic, stats_every=stats_every,
-                   seed=seed, check_dt=False)
+                   seed=seed, check_dt=False, engine=engine)
     times = res.stats.times
     amp = res.stats.speed_std
     steps = np.rint(times / dt).astype(int)
