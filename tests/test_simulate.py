@@ -54,6 +54,48 @@ def test_batched_equilibria_match_ring_equilibrium():
         np.testing.assert_allclose(gaps[b], eq.gaps, atol=1e-8)
 
 
+def test_equilibrium_solve_gives_the_full_bisections_result(monkeypatch):
+    # Independent reference: the former solve, all 80 halvings of core.roots.bisect evaluating the ring's total
+    # gap at every midpoint (patched in).  The regula-falsi search + replayed halvings must give the same
+    # speeds and gaps bit for bit (the float sign of the total gap changes once at these roots).
+    import stabtools.sim.initial as initial
+    from stabtools.core.roots import bisect
+
+    rings = [mixed_ring(m, L, attack=att, attack_params=prm)
+             for m in (5, 40, 41) for L in (6.0 * m, 25.0 * m, 35.0 * m, 80.0 * m)
+             for att, prm in ((None, None), ("type1", {"delta": 0.06}), ("type2", {"delta1": 0.4, "delta2": -0.3}))]
+    rings += [mixed_ring(20, 20.0 * k, attack="combined", attack_params={"delta": 0.02, "delta1": 0.1, "delta2": 0.1})
+              for k in range(8, 60, 7)]
+    rings += [mixed_ring(10, 10 * 7.0 + e, acc_every=0, hdv=idm()) for e in (1e-3, 1e-7)]  # s_e(0) = 2 m: v* ≈ 0
+    fast = {m: ring_equilibria([r for r in rings if r.size == m]) for m in {r.size for r in rings}}
+
+    def reference(fun, lo, hi, *, steps, f_lo=None, f_hi=None):
+        return bisect(fun, lo, hi, steps=steps, atol=0.0, rtol=0.0, check_bracket=False)
+
+    monkeypatch.setattr(initial, "bisect_replayed", reference)
+    for m, (speed, gaps) in fast.items():
+        ref_speed, ref_gaps = ring_equilibria([r for r in rings if r.size == m])
+        assert np.isfinite(ref_speed).sum() >= 2
+        np.testing.assert_array_equal(speed, ref_speed)
+        np.testing.assert_array_equal(gaps, ref_gaps)
+
+
+def test_bisect_replayed_equals_bisect():
+    # Reference: core.roots.bisect itself (same steps, atol = rtol = 0, trusted brackets), on monotone functions
+    # with roots of very different magnitudes, a bracket whose lower end is the root, and one with no root
+    # (fun(hi) < 0: every midpoint goes up); steps = 20 stops before float resolution.
+    from stabtools.core.roots import bisect, bisect_replayed
+
+    for fun in (lambda x: x**3 - 2.0, lambda x: np.exp(x) - 1e-6, lambda x: np.tanh(x - 0.3) * 1e-300):
+        lo = np.array([0.0, -20.0, 0.3, -1.0, 1e-300])
+        hi = np.array([10.0, 5.0, 1e6, 0.5, 2.0])
+        for steps in (20, 80, 200):
+            ref = bisect(fun, lo, hi, steps=steps, atol=0.0, rtol=0.0, check_bracket=False)
+            np.testing.assert_array_equal(bisect_replayed(fun, lo, hi, steps=steps), ref)
+            big_lo, big_hi = np.tile(lo, 5), np.tile(hi, 5)  # > 16 brackets: the vectorised replay
+            np.testing.assert_array_equal(bisect_replayed(fun, big_lo, big_hi, steps=steps), np.tile(ref, 5))
+
+
 @given(st.floats(0.0, 2.0), st.integers(0, 2**31 - 1))
 @settings(max_examples=15, deadline=None)
 def test_gap_noise_preserves_total_gap(noise, seed):

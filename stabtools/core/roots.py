@@ -22,7 +22,7 @@ import numpy as np
 
 from stabtools.core.errors import EquilibriumError
 
-__all__ = ["EPS", "bisect", "bisect_ends", "brent", "bracket_error"]
+__all__ = ["EPS", "bisect", "bisect_ends", "bisect_replayed", "brent", "bracket_error"]
 
 #: Machine epsilon of float64.
 EPS = float(np.finfo(float).eps)
@@ -131,6 +131,111 @@ def bisect_ends(fun: Callable[[np.ndarray], np.ndarray], lo, hi, *, increasing: 
         failed.
     """
     return _halve(fun, lo, hi, increasing, steps, atol, rtol, check_bracket, freeze_at_resolution)
+
+
+def _sign_change(fun, lo, hi, f_lo, f_hi, max_evals):
+    """Adjacent-float brackets ``a < b`` (``fun(a) < 0 <= fun(b)``) by Illinois regula falsi, vectorised.
+
+    Returns ``x*`` (``b``, the smallest float where ``fun`` is non-negative, if its float sign changes once;
+    ``lo`` where ``fun(lo) >= 0``, ``+inf`` where ``fun(hi) < 0``) and whether every bracket converged."""
+    a, b = lo.copy(), hi.copy()
+    fa, fb = f_lo.copy(), f_hi.copy()
+    xstar = np.where(fa >= 0, lo, np.where(fb < 0, np.inf, hi))
+    proper = (fa < 0) & ~(fb < 0)  # fun(hi) NaN acts as non-negative there (bisection's "not < 0")
+    fb = np.where(np.isnan(fb), np.inf, fb)
+    done = ~proper
+    side = np.zeros(a.shape, dtype=np.int8)  # -1: a moved last, +1: b moved last
+    with np.errstate(all="ignore"):
+        for it in range(max_evals):
+            done |= b <= np.nextafter(a, np.inf)  # adjacent (or equal) floats: the sign change is found
+            if done.all():
+                return np.where(proper, b, xstar), True
+            x = a - fa * (b - a) / (fb - fa)
+            bis = ~((x > a) & (x < b)) | (it % 3 == 2)  # the secant point must lie inside; every 3rd: halve
+            x = np.where(bis, 0.5 * (a + b), x)
+            x = np.where(done, a, x)
+            fx = fun(x)
+            neg = fx < 0
+            up_a, up_b = ~done & neg, ~done & ~neg
+            fb = np.where(up_a & (side == -1), 0.5 * fb, fb)  # Illinois: the end kept twice counts half
+            fa = np.where(up_b & (side == 1), 0.5 * fa, fa)
+            a, fa = np.where(up_a, x, a), np.where(up_a, fx, fa)
+            b, fb = np.where(up_b, x, b), np.where(up_b, np.where(np.isnan(fx), np.inf, fx), fb)
+            side = np.where(up_a, -1, np.where(up_b, 1, side)).astype(np.int8)
+    return np.where(proper, b, xstar), bool(done.all())
+
+
+def bisect_replayed(fun: Callable[[np.ndarray], np.ndarray], lo, hi, *, steps: int, f_lo=None, f_hi=None,
+                    max_evals: int = 200) -> np.ndarray:
+    """:func:`bisect` with ``atol = rtol = 0`` and ``check_bracket=False``, at a fraction of the evaluations.
+
+    Bisection's result depends on ``fun`` only through the signs it sees at its midpoints.  This finds, per
+    bracket, the point ``x*`` where the float sign of ``fun`` changes (adjacent floats ``a < b`` with
+    ``fun(a) < 0 <= fun(b)``, by Illinois regula falsi with a halving every third step: about a dozen
+    evaluations instead of ``steps``) and then replays the ``steps`` halvings of :func:`bisect` with the sign
+    ``mid < x*`` — arithmetic only.  When the float sign of ``fun`` changes once on the bracket (``fun``
+    increasing and evaluated to within its rounding), the result is bit for bit :func:`bisect`'s; where
+    rounding noise makes the sign flip back and forth within a few ulps of the root, it may differ from it by
+    those few ulps.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(x) -> ndarray`` on an array of the brackets' shape, increasing through the root.
+    lo, hi : array_like
+        Bracket ends (broadcast together), in the unit of ``x``.
+    steps : int
+        Halvings of the replayed bisection (as :func:`bisect`'s ``steps``).
+    f_lo, f_hi : array_like, optional
+        ``fun(lo)`` and ``fun(hi)`` when the caller has them (saves two evaluations).
+    max_evals : int, default 200
+        Evaluations allowed to the search; if a bracket has not reached adjacent floats by then, the plain
+        bisection runs instead.
+
+    Returns
+    -------
+    ndarray
+        What ``bisect(fun, lo, hi, steps=steps, atol=0.0, rtol=0.0, check_bracket=False)`` returns (see above).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = lambda x: x**2 - 2.0
+    >>> lo, hi = np.array([0.0, 1.0]), np.array([2.0, 1.5])
+    >>> bool(np.array_equal(bisect_replayed(f, lo, hi, steps=80),
+    ...                     bisect(f, lo, hi, steps=80, atol=0.0, rtol=0.0, check_bracket=False)))
+    True
+    """
+    lo, hi = np.broadcast_arrays(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
+    lo, hi = lo.copy(), hi.copy()
+    with np.errstate(all="ignore"):
+        f_lo = fun(lo) if f_lo is None else np.broadcast_to(np.asarray(f_lo, dtype=float), lo.shape)
+        f_hi = fun(hi) if f_hi is None else np.broadcast_to(np.asarray(f_hi, dtype=float), lo.shape)
+    xstar, converged = _sign_change(fun, lo, hi, f_lo, f_hi, max_evals)
+    if not converged:
+        return bisect(fun, lo, hi, steps=steps, atol=0.0, rtol=0.0, check_bracket=False)
+    if lo.size <= 16:  # Python floats: cheaper than numpy calls on tiny arrays, the same IEEE operations
+        out = np.empty(lo.shape)
+        for idx, (a, b, xs) in enumerate(zip(lo.ravel().tolist(), hi.ravel().tolist(), xstar.ravel().tolist(),
+                                             strict=True)):
+            for _ in range(steps):
+                mid = 0.5 * (a + b)
+                if mid < xs:
+                    a = mid
+                else:
+                    b = mid
+                if b - a <= 0:
+                    break
+            out.flat[idx] = 0.5 * (a + b)
+        return out
+    for _ in range(steps):  # _halve's loop with the replayed signs
+        mid = 0.5 * (lo + hi)
+        up = mid < xstar
+        lo = np.where(up, mid, lo)
+        hi = np.where(up, hi, mid)
+        if np.all(hi - lo <= 0):
+            break
+    return 0.5 * (lo + hi)
 
 
 def brent(fun: Callable[[float], float], lo: float, hi: float, *, xtol: float = 1e-15, rtol: float = 4 * EPS) -> float:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stabtools.core.errors import EquilibriumError, ParameterError
-from stabtools.core.roots import bisect
+from stabtools.core.roots import bisect_replayed
 from stabtools.linear.equilibrium import _closed_gap, equilibrium_gap
 from stabtools.linear.linearization import betas
 from stabtools.linear.ring import Ring, ring_jacobian
@@ -354,10 +354,12 @@ def _equilibria_unique(reps, vclass, target, iterations, with_beta):
     lo = np.zeros(nb)
     hi = cap * (1 - 1e-12)
     with np.errstate(all="ignore"):
-        ok = (total(lo) <= target) & (total(hi) >= target)
-        # all `iterations` halvings (atol = rtol = 0), brackets checked above (the `ok` mask)
-        root = bisect(lambda speed: total(speed) - target, lo, hi, steps=iterations, atol=0.0, rtol=0.0,
-                      check_bracket=False)
+        t_lo, t_hi = total(lo), total(hi)
+        ok = (t_lo <= target) & (t_hi >= target)
+        # the result of all `iterations` halvings (atol = rtol = 0; brackets checked above, the `ok` mask),
+        # from about a dozen evaluations: the sign change found by regula falsi, the halvings replayed
+        root = bisect_replayed(lambda speed: total(speed) - target, lo, hi, steps=iterations,
+                               f_lo=t_lo - target, f_hi=t_hi - target)
         speed = np.where(ok, root, np.nan)
         safe = np.where(ok, speed, 0.0)
         g = class_gaps(safe)
