@@ -62,12 +62,16 @@ class LawSource:
         a ring from ``sk``, ``dk``, ``vk`` (its gap, relative speed and speed).  Uniform constants are local
         names (``cst<j>`` = ``C[j]``, bound once per kernel call by :attr:`prelude`), per-vehicle and
         scheduled values are read as ``par<j>[k]`` / ``dyn<j>[k]`` from views that :attr:`heads` cut for the
-        ring, so the vehicle loops hold no loop-invariant loads and only contiguous, non-negative indices.
+        ring (``k`` is the vehicle's position in its ring), so the vehicle loops hold no loop-invariant loads
+        and only contiguous, non-negative indices.
     heads : tuple of str
-        Per law group: unindented statements cutting those views (``par<j> = P[pof<j> + r0:…]``) for the
-        ring's ``n`` members of the group, whose first has index ``r0`` inside its group.
+        Per law group: unindented statements cutting those views (``par<j> = P[pof<j> + base:…]``) for the ring
+        whose first vehicle is at ``base``; the kernel lays each per-vehicle or scheduled array out in ring
+        order (:attr:`p_group`, :attr:`d_group`).
     prelude : str
         Unindented statements binding ``cst<j>``, ``pof<j>`` = ``po[j]`` and ``dof<j>`` = ``do[j]``.
+    p_group, d_group : tuple of int
+        The law group of each per-vehicle constant array (``P``'s parts) and of each scheduled buffer.
     P, C : ndarray
         Per-vehicle constants (flat, ``po`` offsets) and uniform constants (one value each).
     po : ndarray of intp
@@ -87,6 +91,8 @@ class LawSource:
     C: np.ndarray
     po: np.ndarray
     dynamic: list = field(default_factory=list)
+    p_group: tuple = ()
+    d_group: tuple = ()
     exact: bool = True
     inexact_ops: tuple = ()
 
@@ -131,6 +137,8 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
     inexact: set[str] = set()
     bodies: list[str] = []  # unindented; the kernel template indents each into its group's vehicle loop
     heads: list[str] = []
+    p_group: list[int] = []
+    d_group: list[int] = []
     for g, prog in enumerate(programs):
         names: dict[int, str] = dict(states[g])
         out = outs[g]
@@ -139,13 +147,14 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
         for buf in dynamics[g].values():
             j = len(dyn_bufs)
             names[id(buf)] = f"dyn{j}[k]"
-            head.append(f"dyn{j} = D[dof{j} + r0:dof{j} + r0 + n]")
+            head.append(f"dyn{j} = D[dof{j} + base:dof{j} + base + m]")
             dyn_bufs.append(buf)
+            d_group.append(g)
         for j, buf in enumerate(prog._owned):
             names[id(buf)] = f"t{j}"
         body: list[str] = []
 
-        def ref(arr, names=names, prog=prog, head=head):
+        def ref(arr, names=names, prog=prog, head=head, g=g):
             hit = names.get(id(arr))
             if hit is not None:
                 return hit
@@ -156,8 +165,9 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
             elif arr_.shape == (prog.n,):
                 j = len(p_parts)
                 names[id(arr)] = f"par{j}[k]"
-                head.append(f"par{j} = P[pof{j} + r0:pof{j} + r0 + n]")
+                head.append(f"par{j} = P[pof{j} + base:pof{j} + base + m]")
                 p_parts.append(np.ascontiguousarray(arr_))
+                p_group.append(g)
             else:
                 raise UnsupportedLaw(f"operand of shape {arr_.shape}")
             return names[id(arr)]
@@ -185,4 +195,5 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
     if not p_parts:
         po = np.zeros(1, np.intp)
     return LawSource(bodies=tuple(bodies), heads=tuple(heads), prelude=prelude, P=P, C=C, po=po, dynamic=dyn_bufs,
-                     exact=not inexact, inexact_ops=tuple(sorted(inexact)))
+                     exact=not inexact, inexact_ops=tuple(sorted(inexact)), p_group=tuple(p_group),
+                     d_group=tuple(d_group))

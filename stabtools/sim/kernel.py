@@ -235,12 +235,12 @@ def _finite(x):
 
 @njit(**_OPTS)
 def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_warm, n_m0, n_m1, k_stat, k_rec,
-        j0, nb, m, X, V, off, mem, gst, gr0, fol, slot, thr, hist, hist_f, min_gap, vsum, speed_clamped,
+        j0, nb, m, X, V, off, grp, gst, fol, slot, thr, hist, hist_f, min_gap, vsum, speed_clamped,
         accel_clamped, sstd, samp, rec_x, rec_v, rec_s, rec_a, dead_scen, death_step, frozen, park, P, po, C, D, do,
         err, errval, e_kind, ec, e_total, e_dist):
-    # Layout: ring order, ring b's vehicles contiguous at [b*m, (b+1)*m) of X, V, off, mem, fol, slot, min_gap,
-    # vsum, e_total, e_dist; mem[b*m:(b+1)*m] lists ring b's vehicles sorted by law group (group g at
-    # [gst[b, g], gst[b, g+1]), its first member has index gr0[b, g] inside the group).  Rings are independent,
+    # Layout: ring order, ring b's vehicles contiguous at [b*m, (b+1)*m) of X, V, off, grp (law group), fol,
+    # slot, min_gap, vsum, e_total, e_dist and of each part of P and D; gst[b, g+1] - gst[b, g] vehicles of
+    # ring b have law group g.  Rings are independent,
     # so each ring runs its whole step (gaps, collision, statistics, law, clamps, outputs, update) before the
     # next, in phase loops without per-vehicle branches over per-ring views (contiguous, non-negative indices:
     # LLVM vectorises them); the rare paths (collision, TTC candidates, clamps, non-finite values) run only
@@ -252,10 +252,6 @@ def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_wa
     a = np.zeros(m)
     row2 = np.zeros(m)
     wr = np.zeros(m)
-    sg = np.zeros(m)
-    dg = np.zeros(m)
-    vg = np.zeros(m)
-    ag = np.zeros(m)
 {PRELUDE}
     n_thr = thr.shape[0]
     half = 0.5 * dt
@@ -455,52 +451,38 @@ def _write_once(path: pathlib.Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-_ONE_GROUP = """r0 = gr0[b, 0]
-n = m
-{HEAD}for k in range(m):
+_ONE_GROUP = """{HEAD}for k in range(m):
     sk = s[k]
     dk = dv[k]
     vk = Vb[k]
 {BODY}
     a[k] = acc
 """
-_GATHER = """memb = mem[base:base + m]
-for k in range(m):  # gather the state in group order
-    i = memb[k]
-    sg[k] = s[i]
-    dg[k] = dv[i]
-    vg[k] = Vb[i]
-"""
-_GROUP = """k0 = gst[b, {g}]
-k1 = gst[b, {g1}]
-r0 = gr0[b, {g}]
-n = k1 - k0
-sgg = sg[k0:k1]
-dgg = dg[k0:k1]
-vgg = vg[k0:k1]
-agg = ag[k0:k1]
-{HEAD}for k in range(n):  # group {g}
-    sk = sgg[k]
-    dk = dgg[k]
-    vk = vgg[k]
+_GROUP = """if gst[b, {g1}] > gst[b, {g}]:  # group {g} has vehicles in this ring
+{HEAD}    for k in range(m):
+        sk = s[k]
+        dk = dv[k]
+        vk = Vb[k]
 {BODY}
-    agg[k] = acc
-"""
-_SCATTER = """for k in range(m):
-    a[memb[k]] = ag[k]
+        a[k] = acc if grpb[k] == {g} else a[k]
 """
 
 
 def _law_loops(laws: LawSource) -> str:
-    """The law section of ``run``: one contiguous loop per law group (unindented)."""
-    def body(b):
-        return textwrap.indent(b.rstrip("\n"), " " * 4)
+    """The law section of ``run`` (unindented): one loop over the ring's vehicles per law group.
 
+    With several groups, each group present in the ring is evaluated on every vehicle of the ring and its
+    result kept (a select, no branch) where the vehicle belongs to it: contiguous loops LLVM vectorises,
+    cheaper than gathering each group's members (a non-member's value is discarded, never reported).
+    """
     if len(laws.bodies) == 1:
-        return _ONE_GROUP.replace("{HEAD}", laws.heads[0]).replace("{BODY}", body(laws.bodies[0]))
-    loops = [_GROUP.replace("{g}", str(g)).replace("{g1}", str(g + 1)).replace("{HEAD}", h).replace("{BODY}", body(b))
+        return (_ONE_GROUP.replace("{HEAD}", laws.heads[0])
+                .replace("{BODY}", textwrap.indent(laws.bodies[0].rstrip("\n"), " " * 4)))
+    loops = [_GROUP.replace("{g}", str(g)).replace("{g1}", str(g + 1))
+             .replace("{HEAD}", textwrap.indent(h, " " * 4))
+             .replace("{BODY}", textwrap.indent(b.rstrip("\n"), " " * 8))
              for g, (h, b) in enumerate(zip(laws.heads, laws.bodies, strict=True))]
-    return _GATHER + "".join(loops) + _SCATTER
+    return "grpb = grp[base:base + m]\n" + "".join(loops)
 
 
 def _kernel_text(laws: LawSource) -> tuple[str, str]:
@@ -614,26 +596,28 @@ def _schedule_bounds(eng, n_steps: int, dt: float) -> list[int]:
     return bounds
 
 
-def _group_layout(eng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each ring's vehicles sorted by law group, for the kernel's per-group law loops (vectorised, O(n)).
+def _group_layout(eng, laws: LawSource) -> tuple:
+    """The kernel's ring-order view of the law groups (vectorised, ``O(batch · m)`` per array).
 
-    Returns ``mem`` (flat ``(batch·m,)``: ring ``b``'s ring-order vehicle indices in group order at
-    ``[b·m, (b+1)·m)``), ``gst`` (``(batch, G+1)``: where group ``g`` starts in that list) and ``gr0``
-    (``(batch, G)``: the index inside group ``g`` of the ring's first member; the others follow it, since the
-    engine orders every group's members by ring, then by position).
+    Returns ``grp`` (the law group of each ring-order slot), ``gst`` (``(batch, G+1)``: ring ``b`` has
+    ``gst[b, g+1] - gst[b, g]`` vehicles of group ``g``), ``P`` and ``po`` (each per-vehicle constant array
+    of ``laws`` laid out in ring order, ``batch · m`` values from offset ``po[j]``; 1.0 at the other groups'
+    slots, whose results the kernel discards) and ``slots`` (the ring-order positions of each group's members,
+    in the group's own order, to lay out the scheduled buffers the same way).
     """
-    nb, m, n_g = eng.nb, eng.m, len(eng.programs)
+    nb, m, n_g, n = eng.nb, eng.m, len(eng.programs), eng.n
     starts = np.cumsum([0] + [p.n for p in eng.programs])
     grp = (np.searchsorted(starts, eng.inv, side="right") - 1).astype(np.intp)  # group of each ring-order slot
-    loc = eng.inv - starts[grp]  # index inside its group
-    local = np.argsort(grp.reshape(nb, m), axis=1, kind="stable")
-    flat = (local + (np.arange(nb) * m)[:, None]).ravel()
     counts = np.bincount(np.repeat(np.arange(nb), m) * n_g + grp, minlength=nb * n_g).reshape(nb, n_g)
     gst = np.zeros((nb, n_g + 1), np.intp)
     np.cumsum(counts, axis=1, out=gst[:, 1:])
-    first = flat.reshape(nb, m)[np.arange(nb)[:, None], np.minimum(gst[:, :-1], m - 1)]
-    gr0 = loc[first].astype(np.intp)
-    return local.ravel().astype(np.intp), gst, gr0
+    slots = [eng.order[starts[g]:starts[g + 1]] for g in range(n_g)]  # flat slot -> ring-order position
+    n_p = len(laws.p_group)
+    P = np.ones(max(1, n_p) * n)
+    for j, g in enumerate(laws.p_group):
+        P[j * n + slots[g]] = laws.P[laws.po[j]:laws.po[j] + slots[g].size]
+    po = (np.arange(max(1, n_p)) * n).astype(np.intp)
+    return grp, gst, P, po, slots
 
 
 def numba_loop(laws: LawSource):
@@ -659,13 +643,13 @@ def numba_loop(laws: LawSource):
         nb, m = eng.nb, eng.m
         n_steps, dt = st.n_steps, st.dt
         inv = eng.inv  # ring order -> flat slot
-        mem, gst, gr0 = _group_layout(eng)
+        grp, gst, P, po, slots = _group_layout(eng, laws)
         X, V = eng.x[inv], eng.v[inv]
         off, fol = eng.offset[inv], eng.follower[inv]
         min_gap, vsum = st.min_gap[inv], st.vsum[inv]
         dyn = laws.dynamic
-        do = np.cumsum([0] + [b.size for b in dyn])[:-1].astype(np.intp) if dyn else np.zeros(1, np.intp)
-        D = np.zeros(max(1, sum(b.size for b in dyn)))
+        do = (np.arange(max(1, len(dyn))) * eng.n).astype(np.intp)  # each scheduled buffer in ring order
+        D = np.ones(max(1, len(dyn)) * eng.n)
         rec = st.recorder
         bounds = sorted({0, n_steps + 1, *_schedule_bounds(eng, n_steps, dt), *rec.bounds(n_steps)})
         a_lo, a_hi = st.accel_bounds if st.accel_bounds is not None else (0.0, 0.0)
@@ -681,13 +665,13 @@ def numba_loop(laws: LawSource):
             if eng.schedules:
                 eng._apply_schedules(c0 * dt, c0, keys)  # the numpy engine's code: same values, same checks
                 for j, b in enumerate(dyn):
-                    D[do[j]:do[j] + b.size] = b
+                    D[do[j] + slots[laws.d_group[j]]] = b
             bx, bv, bs, ba = rec.buffers(c0)
             run(c0, c1, n_steps, dt, st.v_max, st.scheme == "euler", float(a_lo), float(a_hi),
                 st.accel_bounds is not None, st.t_sel, st.n_warm, st.n_m0, st.n_m1, st.k_stat or 0,
-                st.k_rec or 0, rec.j0, nb, m, X, V, off, mem, gst, gr0, fol, inv, eng.thresholds, st.hist,
+                st.k_rec or 0, rec.j0, nb, m, X, V, off, grp, gst, fol, inv, eng.thresholds, st.hist,
                 st.hist_f, min_gap, vsum, st.speed_clamped, st.accel_clamped, st.sstd, st.samp, bx, bv, bs, ba,
-                st.dead_scen, st.death_step, st.frozen, st.park, laws.P, laws.po, laws.C, D, do, err, errval,
+                st.dead_scen, st.death_step, st.frozen, st.park, P, po, laws.C, D, do, err, errval,
                 e_kind, ec, e_total, e_dist)
             if err[0]:
                 step = int(err[1])
