@@ -2,7 +2,8 @@
 
 See :func:`benchmark` for the figures.  :func:`python_loop` is the reference plain-Python loop of the tests
 (laws lambdified with ``math`` from the same sympy expressions); :func:`plain_loop` is the honest speed
-baseline (Python floats, IDM and OVRV arithmetic written out inline).
+baseline (Python floats, IDM and OVRV arithmetic written out inline); :func:`yardstick` is a small
+hand-written numba ring kernel, a yardstick of what the hardware does with compiled code.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from stabtools.linear.ring import Ring, mixed_ring
 from stabtools.models.laws import DV, S, V
 from stabtools.sim.api import InitialCondition, initial_state, simulate
 
-__all__ = ["benchmark", "python_loop", "plain_loop", "record_memory"]
+__all__ = ["benchmark", "python_loop", "plain_loop", "record_memory", "yardstick"]
 
 
 def _math_law(model):
@@ -92,6 +93,90 @@ def python_loop(ring: Ring, *, duration: float, dt: float = 0.1, v_max: float = 
     return np.array(x), np.array(v)
 
 
+#: Table 1 of the paper: IDM (v0, T, s0, a, b) and OVRV (k1, k2, eta, tau), for the hand-written baselines.
+_PAPER = (30.0, 1.5, 2.0, 1.4, 2.0, 0.05, 0.10, 21.51, 2.5)
+
+
+def _yardstick_kernel():
+    from numba import njit  # noqa: PLC0415 - numba only for this figure
+
+    v0, T, s0, a_max, b_max, k1, k2, eta, tau = _PAPER
+    sq = 2.0 * math.sqrt(a_max * b_max)
+
+    @njit(cache=False, error_model="numpy", boundscheck=False)
+    def yard(X, V, acc, nb, m, length, lv, steps, dt, v_max):  # pragma: no cover - compiled
+        a = np.empty(m)
+        for _ in range(steps):
+            for b in range(nb):
+                base = b * m
+                for i in range(m):
+                    j = i - 1 if i > 0 else m - 1
+                    s = X[base + j] - X[base + i] - lv + (length if i == 0 else 0.0)
+                    vi = V[base + i]
+                    dv = V[base + j] - vi
+                    if acc[i]:
+                        a[i] = k1 * (s - eta - tau * vi) + k2 * dv
+                    else:
+                        ss = s0 + max(0.0, vi * T - vi * dv / sq)
+                        r = vi / v0
+                        r2 = r * r
+                        q = ss / s
+                        a[i] = a_max * (1.0 - r2 * r2 - q * q)
+                for i in range(m):
+                    q = base + i
+                    X[q] += V[q] * dt
+                    w = V[q] + a[i] * dt
+                    V[q] = 0.0 if w < 0.0 else (v_max if w > v_max else w)
+
+    return yard
+
+
+def yardstick(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_every: int = 5,
+              duration: float = 300.0, dt: float = 0.1, v_max: float = 30.0) -> dict:
+    """Yardstick of the hardware: a small hand-written numba kernel of the paper ring, timed (never for results).
+
+    IDM with every ``acc_every``-th vehicle an OVRV ACC (Table 1 parameters, written out by hand), forward
+    Euler with the speed clamp, ``rings`` rings of ``n`` vehicles (uniform start at 10 m/s with 1 cm/s
+    noise), one scalar loop per ring and step: no statistics, collision check, TTC or attack.  It shows
+    what compiled code of that shape does on this machine, beside the generated kernel in the same run.
+
+    Parameters
+    ----------
+    rings, n : int
+        Rings and vehicles per ring.
+    length : float
+        Ring length [m].
+    acc_every : int
+        Every ``acc_every``-th vehicle is an ACC.
+    duration, dt : float
+        Horizon and time step [s].
+    v_max : float
+        Speed limit [m/s].
+
+    Returns
+    -------
+    dict
+        ``sim.yardstick.cpu_vehicle_steps_per_s`` and ``sim.yardstick.vehicle_steps_per_s`` (wall), best of 3.
+    """
+    yard = _yardstick_kernel()
+    gap = (length - 5.0 * n) / n
+    acc = np.array([i % acc_every == 0 for i in range(n)])
+    steps = round(duration / dt)
+
+    def state():
+        x = np.tile((n - 1 - np.arange(n)) * (gap + 5.0), rings)
+        return x, 10.0 + np.random.default_rng(0).normal(0.0, 0.01, rings * n)
+
+    yard(*state(), acc, rings, n, length, 5.0, 2, dt, v_max)  # compile (not part of the figure)
+    cpu = wall = math.inf
+    for _ in range(3):
+        x, v = state()
+        _, w, c = _timed(lambda x=x, v=v: yard(x, v, acc, rings, n, length, 5.0, steps, dt, v_max))
+        cpu, wall = min(cpu, c), min(wall, w)
+    work = rings * n * steps
+    return {"sim.yardstick.cpu_vehicle_steps_per_s": work / cpu, "sim.yardstick.vehicle_steps_per_s": work / wall}
+
+
 def plain_loop(*, n: int = 40, length: float = 1400.0, acc_every: int = 5, duration: float = 60.0,
                dt: float = 0.1, v_max: float = 30.0) -> float:
     """Honest plain-Python baseline: forward Euler over Python floats, IDM and OVRV written out inline.
@@ -117,8 +202,7 @@ def plain_loop(*, n: int = 40, length: float = 1400.0, acc_every: int = 5, durat
     float
         Vehicle-steps per second (wall).
     """
-    v0, T, s0, a_max, b_max = 30.0, 1.5, 2.0, 1.4, 2.0
-    k1, k2, eta, tau = 0.05, 0.10, 21.51, 2.5
+    v0, T, s0, a_max, b_max, k1, k2, eta, tau = _PAPER
     sq = 2.0 * math.sqrt(a_max * b_max)
     acc = [i % acc_every == 0 for i in range(n)]
     gap = (length - 5.0 * n) / n
@@ -251,6 +335,8 @@ def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 3
 
     * ``sim.batch<B>``: ``B`` = 1, 256, 4096 attacked paper rings (40 vehicles, Type I δ = 0.06, per-ring gap
       noise seeds); ``sim.ring<m>``: one ring of ``m`` = 40, 400, 4000 vehicles (35 m per vehicle).
+    * ``sim.yardstick.*``: :func:`yardstick` (hand-written numba kernel, 256 paper rings, same horizon), with
+      ``sim.batch256.numba_vs_yardstick`` (CPU; the whole public call against the bare yardstick loop).
     * ``sim.python_loop.vehicle_steps_per_s``: :func:`plain_loop`, the honest plain-Python float loop, with
       ``sim.batch256.numba_vs_python`` and ``sim.ring40.numba_vs_python``.
     * ``sim.setup.ring4000_s`` / ``sim.setup.batch4096_s``: one-step runs (setup incl. the default dt check).
@@ -293,6 +379,12 @@ def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 3
             ring = mixed_ring(m, 35.0 * m)
             _engines(out, f"sim.ring{m}", lambda eng, ring=ring, duration=duration: simulate(
                 ring, duration=duration * scale, initial=InitialCondition(gap_noise=0.5), engine=eng))
+        _say("yardstick (hand-written numba ring kernel)")
+        out.update(yardstick(duration=300.0 * scale))
+        out["sim.batch256.numba_vs_yardstick"] = (out["sim.batch256.numba.cpu_vehicle_steps_per_s"]
+                                                  / out["sim.yardstick.cpu_vehicle_steps_per_s"])
+        _say(f"yardstick {out['sim.yardstick.cpu_vehicle_steps_per_s']:.3g} veh-steps/s CPU; the kernel "
+             f"(whole simulate call) is {out['sim.batch256.numba_vs_yardstick']:.2f}x it")
         _say("plain Python loop")
         py = plain_loop(n=40, duration=60.0 * scale)
         out["sim.python_loop.vehicle_steps_per_s"] = py
