@@ -97,38 +97,32 @@ def python_loop(ring: Ring, *, duration: float, dt: float = 0.1, v_max: float = 
 _PAPER = (30.0, 1.5, 2.0, 1.4, 2.0, 0.05, 0.10, 21.51, 2.5)
 
 
-def _yardstick_kernel():
-    from numba import njit  # noqa: PLC0415 - numba only for this figure
-
+def _paper_ring_euler(X, V, acc, a, nb, m, length, lv, steps, dt, v_max):
+    """The hand-written ring loop of :func:`plain_loop` (Python floats) and :func:`yardstick` (numba): IDM,
+    OVRV where ``acc[i]`` (Table 1, :data:`_PAPER`), forward Euler with the speed clamp; ``a`` is scratch."""
     v0, T, s0, a_max, b_max, k1, k2, eta, tau = _PAPER
     sq = 2.0 * math.sqrt(a_max * b_max)
-
-    @njit(cache=False, error_model="numpy", boundscheck=False)
-    def yard(X, V, acc, nb, m, length, lv, steps, dt, v_max):  # pragma: no cover - compiled
-        a = np.empty(m)
-        for _ in range(steps):
-            for b in range(nb):
-                base = b * m
-                for i in range(m):
-                    j = i - 1 if i > 0 else m - 1
-                    s = X[base + j] - X[base + i] - lv + (length if i == 0 else 0.0)
-                    vi = V[base + i]
-                    dv = V[base + j] - vi
-                    if acc[i]:
-                        a[i] = k1 * (s - eta - tau * vi) + k2 * dv
-                    else:
-                        ss = s0 + max(0.0, vi * T - vi * dv / sq)
-                        r = vi / v0
-                        r2 = r * r
-                        q = ss / s
-                        a[i] = a_max * (1.0 - r2 * r2 - q * q)
-                for i in range(m):
-                    q = base + i
-                    X[q] += V[q] * dt
-                    w = V[q] + a[i] * dt
-                    V[q] = 0.0 if w < 0.0 else (v_max if w > v_max else w)
-
-    return yard
+    for _ in range(steps):
+        for b in range(nb):
+            base = b * m
+            for i in range(m):
+                j = i - 1 if i > 0 else m - 1
+                s = X[base + j] - X[base + i] - lv + (length if i == 0 else 0.0)
+                vi = V[base + i]
+                dv = V[base + j] - vi
+                if acc[i]:
+                    a[i] = k1 * (s - eta - tau * vi) + k2 * dv
+                else:
+                    ss = s0 + max(0.0, vi * T - vi * dv / sq)
+                    r = vi / v0
+                    r2 = r * r
+                    q = ss / s
+                    a[i] = a_max * (1.0 - r2 * r2 - q * q)
+            for i in range(m):
+                q = base + i
+                X[q] += V[q] * dt
+                w = V[q] + a[i] * dt
+                V[q] = 0.0 if w < 0.0 else (v_max if w > v_max else w)
 
 
 def yardstick(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_every: int = 5,
@@ -158,7 +152,9 @@ def yardstick(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_ever
     dict
         ``sim.yardstick.cpu_vehicle_steps_per_s`` and ``sim.yardstick.vehicle_steps_per_s`` (wall), best of 3.
     """
-    yard = _yardstick_kernel()
+    from numba import njit  # noqa: PLC0415 - numba only for this figure
+
+    yard = njit(cache=False, error_model="numpy", boundscheck=False)(_paper_ring_euler)
     gap = (length - 5.0 * n) / n
     acc = np.array([i % acc_every == 0 for i in range(n)])
     steps = round(duration / dt)
@@ -167,11 +163,12 @@ def yardstick(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_ever
         x = np.tile((n - 1 - np.arange(n)) * (gap + 5.0), rings)
         return x, 10.0 + np.random.default_rng(0).normal(0.0, 0.01, rings * n)
 
-    yard(*state(), acc, rings, n, length, 5.0, 2, dt, v_max)  # compile (not part of the figure)
+    scratch = np.empty(n)
+    yard(*state(), acc, scratch, rings, n, length, 5.0, 2, dt, v_max)  # compile (not part of the figure)
     cpu = wall = math.inf
     for _ in range(3):
         x, v = state()
-        _, w, c = _timed(lambda x=x, v=v: yard(x, v, acc, rings, n, length, 5.0, steps, dt, v_max))
+        _, w, c = _timed(lambda x=x, v=v: yard(x, v, acc, scratch, rings, n, length, 5.0, steps, dt, v_max))
         cpu, wall = min(cpu, c), min(wall, w)
     work = rings * n * steps
     return {"sim.yardstick.cpu_vehicle_steps_per_s": work / cpu, "sim.yardstick.vehicle_steps_per_s": work / wall}
@@ -179,10 +176,11 @@ def yardstick(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_ever
 
 def plain_loop(*, n: int = 40, length: float = 1400.0, acc_every: int = 5, duration: float = 60.0,
                dt: float = 0.1, v_max: float = 30.0) -> float:
-    """Honest plain-Python baseline: forward Euler over Python floats, IDM and OVRV written out inline.
+    """Honest plain-Python baseline: forward Euler over Python floats, IDM and OVRV written out by hand.
 
     The paper ring (Table 1 parameters, every ``acc_every``-th vehicle an OVRV ACC), uniform start at 10 m/s.
-    A yardstick only (the laws are hand-copied here; stabtools never uses this code for results).
+    A yardstick only (the laws are hand-copied here, the same loop :func:`yardstick` compiles; stabtools never
+    uses this code for results).
 
     Parameters
     ----------
@@ -202,31 +200,13 @@ def plain_loop(*, n: int = 40, length: float = 1400.0, acc_every: int = 5, durat
     float
         Vehicle-steps per second (wall).
     """
-    v0, T, s0, a_max, b_max, k1, k2, eta, tau = _PAPER
-    sq = 2.0 * math.sqrt(a_max * b_max)
     acc = [i % acc_every == 0 for i in range(n)]
     gap = (length - 5.0 * n) / n
     x = [(n - 1 - i) * (gap + 5.0) for i in range(n)]
     v = [10.0] * n
-    a = [0.0] * n
     steps = round(duration / dt)
     t0 = time.perf_counter()
-    for _ in range(steps):
-        for i in range(n):
-            j = i - 1
-            s = x[j] - x[i] - 5.0 + (length if i == 0 else 0.0)
-            dv = v[j] - v[i]
-            vi = v[i]
-            if acc[i]:
-                a[i] = k1 * (s - eta - tau * vi) + k2 * dv
-            else:
-                ss = s0 + max(0.0, vi * T - vi * dv / sq)
-                r = vi / v0
-                a[i] = a_max * (1.0 - r * r * r * r - (ss / s) ** 2)
-        for i in range(n):
-            x[i] += v[i] * dt
-            w = v[i] + a[i] * dt
-            v[i] = 0.0 if w < 0 else (v_max if w > v_max else w)
+    _paper_ring_euler(x, v, acc, [0.0] * n, 1, n, length, 5.0, steps, dt, v_max)
     return n * steps / (time.perf_counter() - t0)
 
 
