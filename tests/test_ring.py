@@ -171,3 +171,17 @@ def test_ring_gap_sum_is_equilibrium_gap_to_the_bit(model):
     np.testing.assert_array_equal(total(speeds), reference(speeds))
     for v in speeds:  # the bisection's one-element arrays (numpy's SIMD loops may round a longer array apart)
         np.testing.assert_array_equal(total(np.array([v])), reference(np.array([v])))
+
+
+def test_mixed_ring_shares_one_vehicle_per_class_and_analyses_like_distinct_vehicles():
+    # One frozen Vehicle per class (parameters resolved once); the independent reference is the same ring built
+    # vehicle by vehicle with distinct Vehicle objects: the equilibrium and eigenvalues must be the same floats.
+    ring = mixed_ring(40, 1400.0, attack="type2", attack_params={"delta1": 0.3, "delta2": -0.2})
+    by_label = {}
+    for veh in ring.vehicles:
+        by_label.setdefault(veh.label, set()).add(id(veh))
+    assert {k: len(v) for k, v in by_label.items()} == {HDV: 1, ACC: 1, ATTACKED: 1}
+    distinct = Ring(tuple(Vehicle(v.model, dict(v.params), v.label) for v in ring.vehicles), ring.length)
+    a, b = analyze_ring(ring), analyze_ring(distinct)
+    assert a.speed == b.speed
+    np.testing.assert_array_equal(a.eigenvalues, b.eigenvalues)

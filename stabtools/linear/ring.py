@@ -196,18 +196,19 @@ def mixed_ring(
     hdv = hdv or idm()
     acc = acc or ovrv()
     attacked_model = attack_model(acc, attack) if attack else None
+    # one (frozen) Vehicle per class, shared by its vehicles: its parameters are resolved once, not per vehicle
+    human = Vehicle(hdv, dict(hdv_params or {}), HDV)
+    plain = Vehicle(acc, dict(acc_params or {}), ACC) if acc_every else None
+    attacked = Vehicle(attacked_model, {**(acc_params or {}), **(attack_params or {})}, ATTACKED) \
+        if attacked_model is not None and acc_every and attacked_every else None
     vehicles = []
     n_acc = 0
     for i in range(n_vehicles):
         if acc_every and (i + 1) % acc_every == 0:
-            if attacked_model is not None and attacked_every and n_acc % attacked_every == 0:
-                p = {**(acc_params or {}), **(attack_params or {})}
-                vehicles.append(Vehicle(attacked_model, p, ATTACKED))
-            else:
-                vehicles.append(Vehicle(acc, dict(acc_params or {}), ACC))
+            vehicles.append(attacked if attacked is not None and n_acc % attacked_every == 0 else plain)
             n_acc += 1
         else:
-            vehicles.append(Vehicle(hdv, dict(hdv_params or {}), HDV))
+            vehicles.append(human)
     return Ring(tuple(vehicles), float(length))
 
 

@@ -236,14 +236,17 @@ class Scenario:
             if extra:
                 raise SpecError(f"{a.attack} attack '{a.name}' has no parameter {sorted(extra)[0]}")
         att, acc_idx = set(r.attacked_indices), set(r.acc_indices)
+        # one (frozen) Vehicle per class, shared: its parameters are resolved once, not per vehicle
+        by_class = {ATTACKED: Vehicle(attacked, params, ATTACKED) if attacked is not None and att else None,
+                    ACC: Vehicle(acc, {}, ACC) if acc_idx else None, HDV: Vehicle(hdv, {}, HDV)}
         vehicles = []
         for i in range(r.vehicles):
             if i in att and attacked is not None:
-                vehicles.append(Vehicle(attacked, params, ATTACKED))
+                vehicles.append(by_class[ATTACKED])
             elif i in acc_idx:
-                vehicles.append(Vehicle(acc, {}, ACC))
+                vehicles.append(by_class[ACC])
             else:
-                vehicles.append(Vehicle(hdv, {}, HDV))
+                vehicles.append(by_class[HDV])
         return Ring(tuple(vehicles), length)
 
     def rings(self, attack: str | AttackSpec) -> tuple[tuple[dict, Ring], ...]:
