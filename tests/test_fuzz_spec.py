@@ -176,3 +176,14 @@ def test_huge_sizes_are_refused_before_expansion(where, value, message):
     with pytest.raises(SpecError, match=message):
         _load(to_toml(data))
     assert time.process_time() - t0 < 5.0  # CPU seconds: refused, not expanded
+
+
+@pytest.mark.parametrize("value", [-0.0, 1, "x", {"a": 1}])
+def test_attacks_of_another_type_under_a_size_overlay(value):
+    """Found by the reliability bench (report-spec, seed 1): ``attacks = -0.0`` in a spec whose ``[sizes.reduced]``
+    patches attacks by name was an internal TypeError in the overlay; it is the same SpecError as without it."""
+    data = tomllib.loads(TEXTS["calibration"])
+    assert isinstance(data["sizes"]["reduced"].get("attacks"), dict)  # the overlay patches attacks by name
+    data["attacks"] = value
+    with pytest.raises(SpecError, match=r"^attacks: must be an array of tables \(\[\[attacks\]\]\)"):
+        load_spec(to_toml(data), size="reduced")

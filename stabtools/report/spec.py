@@ -466,6 +466,8 @@ def _overlay(base: dict, overlay: dict, prefix: str, renames: dict) -> dict:
                     f"{prefix}.attacks", f"must be a table keyed by attack name. Got {_show(value)} instead."
                 )
             attacks = out.get("attacks", [])
+            if not isinstance(attacks, list):  # the message _attacks gives without an overlay
+                raise _error("attacks", f"must be an array of tables ([[attacks]]). Got {_show(attacks)} instead.")
             names = [
                 a.get("name", f"{a.get('attack')}-{i}") if isinstance(a, dict) else None
                 for i, a in enumerate(attacks)
