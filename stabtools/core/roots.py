@@ -165,6 +165,46 @@ def _sign_change(fun, lo, hi, f_lo, f_hi, max_evals):
     return np.where(proper, b, xstar), bool(done.all())
 
 
+def _sign_change_small(fun, lo, hi, f_lo, f_hi, max_evals):
+    """:func:`_sign_change` for a few brackets: the same search with its bookkeeping in Python floats (numpy
+    calls on tiny arrays cost more than the arithmetic); ``fun`` still sees one array per evaluation."""
+    import math  # noqa: PLC0415
+
+    a, b, fa, fb = lo.ravel().tolist(), hi.ravel().tolist(), f_lo.ravel().tolist(), f_hi.ravel().tolist()
+    n = len(a)
+    proper = [fa[k] < 0 and not fb[k] < 0 for k in range(n)]
+    xstar = [a[k] if fa[k] >= 0 else (math.inf if fb[k] < 0 else b[k]) for k in range(n)]
+    fb = [math.inf if math.isnan(f) else f for f in fb]
+    done = [not p for p in proper]
+    side = [0] * n
+    for it in range(max_evals):
+        for k in range(n):
+            done[k] = done[k] or b[k] <= math.nextafter(a[k], math.inf)
+        if all(done):
+            return np.array([b[k] if proper[k] else xstar[k] for k in range(n)]).reshape(lo.shape), True
+        xs = []
+        for k in range(n):
+            den = fb[k] - fa[k]
+            x = a[k] - fa[k] * (b[k] - a[k]) / den if den > 0 and math.isfinite(den) else math.nan
+            if not (a[k] < x < b[k]) or it % 3 == 2:
+                x = 0.5 * (a[k] + b[k])
+            xs.append(a[k] if done[k] else x)
+        with np.errstate(all="ignore"):
+            fx = np.asarray(fun(np.array(xs).reshape(lo.shape)), dtype=float).ravel().tolist()
+        for k in range(n):
+            if done[k]:
+                continue
+            if fx[k] < 0:
+                if side[k] == -1:
+                    fb[k] *= 0.5
+                a[k], fa[k], side[k] = xs[k], fx[k], -1
+            else:
+                if side[k] == 1:
+                    fa[k] *= 0.5
+                b[k], fb[k], side[k] = xs[k], (math.inf if math.isnan(fx[k]) else fx[k]), 1
+    return None, False
+
+
 def bisect_replayed(fun: Callable[[np.ndarray], np.ndarray], lo, hi, *, steps: int, f_lo=None, f_hi=None,
                     max_evals: int = 200) -> np.ndarray:
     """:func:`bisect` with ``atol = rtol = 0`` and ``check_bracket=False``, at a fraction of the evaluations.
@@ -211,7 +251,8 @@ def bisect_replayed(fun: Callable[[np.ndarray], np.ndarray], lo, hi, *, steps: i
     with np.errstate(all="ignore"):
         f_lo = fun(lo) if f_lo is None else np.broadcast_to(np.asarray(f_lo, dtype=float), lo.shape)
         f_hi = fun(hi) if f_hi is None else np.broadcast_to(np.asarray(f_hi, dtype=float), lo.shape)
-    xstar, converged = _sign_change(fun, lo, hi, f_lo, f_hi, max_evals)
+    search = _sign_change_small if lo.size <= 16 else _sign_change
+    xstar, converged = search(fun, lo, hi, f_lo, f_hi, max_evals)
     if not converged:
         return bisect(fun, lo, hi, steps=steps, atol=0.0, rtol=0.0, check_bracket=False)
     if lo.size <= 16:  # Python floats: cheaper than numpy calls on tiny arrays, the same IEEE operations

@@ -346,10 +346,13 @@ def _equilibria_unique(reps, vclass, target, iterations, with_beta):
             out[:, k] = fn(speed)
         return out
 
+    rows = np.arange(nb)[:, None]
+
     def total(speed):
         # summed over the ring's own vehicles in ring order, so a ring's result never depends on the batch
         g = class_gaps(speed)
-        return np.sum(np.take_along_axis(np.where(np.isnan(g), np.inf, g), vclass, axis=1), axis=1)
+        np.copyto(g, np.inf, where=np.isnan(g))
+        return g[rows, vclass].sum(axis=1)
 
     lo = np.zeros(nb)
     hi = cap * (1 - 1e-12)
