@@ -57,7 +57,7 @@ from stabtools.sim.schedules import CallableSchedule
 
 __all__ = ["cache_dir", "numba_available", "kernel_for", "kernel_is_compiled", "numba_loop", "KernelUnavailable"]
 
-_TEMPLATE_VERSION = "6"
+_TEMPLATE_VERSION = "7"
 
 
 class KernelUnavailable(Exception):
@@ -439,6 +439,25 @@ def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_wa
 
 
 _LOADED: dict[str, object] = {}
+_CALLED: set[int] = set()  # ids of the kernels compiled or loaded in this process
+
+
+def _first_call(run, args) -> None:
+    """Call ``run`` for the first time in this process (numba compiles it, or loads it from the disk cache).
+
+    LLVM's loop vectoriser is told not to interleave (unroll) the vector loops while it compiles: the ring
+    loops are short (``m`` = 40 is 10 vectors of 4), and interleaving by 4 leaves a quarter of each loop to its
+    scalar remainder (about 20 % slower on the paper ring).  The option is process-wide, so it is reset to its
+    default (0: the cost model decides) right after; it changes machine code only, never a result.
+    """
+    import llvmlite.binding as llvm  # noqa: PLC0415 - numba's own LLVM, only when a kernel runs
+
+    llvm.set_option("stabtools", "-force-vector-interleave=1")
+    try:
+        run(*args)
+    finally:
+        llvm.set_option("stabtools", "-force-vector-interleave=0")
+    _CALLED.add(id(run))
 
 
 def _write_once(path: pathlib.Path, text: str) -> None:
@@ -667,12 +686,16 @@ def numba_loop(laws: LawSource):
                 for j, b in enumerate(dyn):
                     D[do[j] + slots[laws.d_group[j]]] = b
             bx, bv, bs, ba = rec.buffers(c0)
-            run(c0, c1, n_steps, dt, st.v_max, st.scheme == "euler", float(a_lo), float(a_hi),
-                st.accel_bounds is not None, st.t_sel, st.n_warm, st.n_m0, st.n_m1, st.k_stat or 0,
-                st.k_rec or 0, rec.j0, nb, m, X, V, off, grp, gst, fol, inv, eng.thresholds, st.hist,
-                st.hist_f, min_gap, vsum, st.speed_clamped, st.accel_clamped, st.sstd, st.samp, bx, bv, bs, ba,
-                st.dead_scen, st.death_step, st.frozen, st.park, P, po, laws.C, D, do, err, errval,
-                e_kind, ec, e_total, e_dist)
+            args = (c0, c1, n_steps, dt, st.v_max, st.scheme == "euler", float(a_lo), float(a_hi),
+                    st.accel_bounds is not None, st.t_sel, st.n_warm, st.n_m0, st.n_m1, st.k_stat or 0,
+                    st.k_rec or 0, rec.j0, nb, m, X, V, off, grp, gst, fol, inv, eng.thresholds, st.hist,
+                    st.hist_f, min_gap, vsum, st.speed_clamped, st.accel_clamped, st.sstd, st.samp, bx, bv, bs,
+                    ba, st.dead_scen, st.death_step, st.frozen, st.park, P, po, laws.C, D, do, err, errval,
+                    e_kind, ec, e_total, e_dist)
+            if id(run) in _CALLED:
+                run(*args)
+            else:
+                _first_call(run, args)
             if err[0]:
                 step = int(err[1])
                 what = {1: "gap", 2: "acceleration", 3: "speed"}[int(err[0])]
