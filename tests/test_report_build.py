@@ -292,11 +292,13 @@ def test_units_split_per_attack_and_merge_identically_for_any_jobs(tmp_path):
     assert units == [("simulations", "t1"), ("simulations", "t2"), ("ttc_table", None),
                      ("fundamental_diagrams", "t1"), ("fundamental_diagrams", "t2"), ("energy", "t1"),
                      ("energy", "t2")]
-    one, two = build_report(spec, jobs=1), build_report(spec, jobs=2)
+    one = build_report(spec, jobs=1)
     a = write_report(one, tmp_path / "a", formats=("md",))
-    b = write_report(two, tmp_path / "b", formats=("md",))
-    assert (a / "summary.json").read_bytes() == (b / "summary.json").read_bytes()
-    assert (a / "report.md").read_bytes() == (b / "report.md").read_bytes()
+    # jobs=2: this process and one worker; jobs=3: two workers racing this process for the next unit
+    for jobs in (2, 3):
+        b = write_report(build_report(spec, jobs=jobs), tmp_path / f"b{jobs}", formats=("md",))
+        assert (a / "summary.json").read_bytes() == (b / "summary.json").read_bytes(), jobs
+        assert (a / "report.md").read_bytes() == (b / "report.md").read_bytes(), jobs
     # merged in attack order, as one serial section would have written them
     assert list(one.summary["fundamental_diagrams"]) == ["t1", "t2"]
     assert list(one.summary["energy"])[-2:] == ["t1", "t2"]

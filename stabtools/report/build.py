@@ -19,7 +19,8 @@ sensitivity study is a unit of its own.  Each unit runs in a fresh :class:`Repor
 in a worker) and returns a :class:`UnitResult` (its section, the ``summary`` keys it set, its comparison rows,
 warnings and time); nothing is shared between units.  The results are merged in the fixed unit order, so
 ``summary.json`` is byte-identical for any ``jobs`` and executor.  ``jobs = 1`` runs the units here;
-``jobs = N`` on a :class:`concurrent.futures.ProcessPoolExecutor` of ``N`` processes (default: all cores);
+``jobs = N`` on ``N`` processes (default: all cores): this one and a
+:class:`concurrent.futures.ProcessPoolExecutor` of ``N − 1`` workers, each taking the next unit when free;
 ``scheduler=`` / ``dask_local=`` on a Dask cluster (``stabtools[dask]``; see :mod:`stabtools.studies.sweep`).
 
 ``summary.json`` key paths (under ``"summary"``) are documented in ``reports/README.md``:
@@ -34,6 +35,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import dataclasses
 import os
+import threading
 import time
 import warnings
 from collections.abc import Callable
@@ -279,17 +281,18 @@ def check_jobs(jobs, *, field: str = "jobs") -> int | None:
 
 
 def _executor(jobs: int, n_units: int, scheduler, dask_local):
-    """``(executor or None, cleanup or None)`` for the build (None: run the units in this process)."""
+    """``(executor or None, cleanup or None)`` for the build (None: run the units in this process).  A local
+    build of ``jobs`` processes gets ``jobs − 1`` workers: this process runs units too (:func:`_run_local`)."""
     if scheduler is None and dask_local is None and (jobs <= 1 or n_units <= 1):
         return None, None
     from stabtools.studies.sweep import _make_executor
 
-    workers = None if (scheduler is not None or dask_local is not None) else min(jobs, n_units)
+    workers = None if (scheduler is not None or dask_local is not None) else min(jobs - 1, n_units - 1)
     return _make_executor(workers, None, scheduler, dask_local)
 
 
 def _run_units(spec: Scenario, units: list, *, jobs: int, scheduler, dask_local, quiet: bool) -> list[UnitResult]:
-    """Every unit's result, in unit order; the slowest-looking units are submitted first."""
+    """Every unit's result, in unit order; the slowest-looking units are started first."""
     pool, cleanup = _executor(jobs, len(units), scheduler, dask_local)
     bar = progress(total=len(units), desc="report", quiet=quiet)
     try:
@@ -300,21 +303,85 @@ def _run_units(spec: Scenario, units: list, *, jobs: int, scheduler, dask_local,
                 bar.update()
             return out
         order = sorted(range(len(units)), key=lambda i: -_COST.get(units[i][0], 1.0))
-        futures = {pool.submit(_run_payload, (spec, *units[i])): i for i in order}
-        results: dict[int, UnitResult] = {}
-        try:
-            for fut in cf.as_completed(futures):
-                results[futures[fut]] = fut.result()
-                bar.update()
-        except BaseException:
-            for f in futures:
-                f.cancel()
-            raise
+        local = scheduler is None and dask_local is None
+        results = _run_local(spec, units, order, pool, jobs - 1, bar) if local else \
+            _run_remote(spec, units, order, pool, bar)
         return [results[i] for i in range(len(units))]
     finally:
         bar.close()
         if cleanup is not None:
             cleanup()
+
+
+def _run_remote(spec: Scenario, units: list, order: list[int], pool, bar) -> dict[int, UnitResult]:
+    """All units on ``pool`` (a Dask cluster); this process only collects."""
+    futures = {pool.submit(_run_payload, (spec, *units[i])): i for i in order}
+    results: dict[int, UnitResult] = {}
+    try:
+        for fut in cf.as_completed(futures):
+            results[futures[fut]] = fut.result()
+            bar.update()
+    except BaseException:
+        for f in futures:
+            f.cancel()
+        raise
+    return results
+
+
+def _run_local(spec: Scenario, units: list, order: list[int], pool, workers: int, bar) -> dict[int, UnitResult]:
+    """The units on ``workers`` processes of ``pool`` *and* this one, each taking the next unit of ``order``
+    when it is free (a worker's finished future hands its process the next unit from its callback; this
+    process runs one unit at a time between them).  A build of ``jobs`` processes so pays the imports and
+    per-process caches of ``jobs − 1`` workers, not ``jobs``; the results are merged in unit order, so they
+    are the same as in one process."""
+    lock = threading.Lock()
+    queue = list(order)
+    futures: dict[cf.Future, int] = {}
+    results: dict[int, UnitResult] = {}
+    errors: list[BaseException] = []
+
+    def take() -> int | None:
+        with lock:
+            return queue.pop(0) if queue else None
+
+    def submit(_done=None) -> None:
+        i = take()
+        if i is None:
+            return
+        try:
+            fut = pool.submit(_run_payload, (spec, *units[i]))
+        except BaseException as exc:  # noqa: BLE001 - a broken or closed pool: re-raised by the main thread
+            errors.append(exc)
+            return
+        with lock:
+            futures[fut] = i
+        fut.add_done_callback(submit)
+
+    try:
+        for _ in range(workers):
+            submit()
+        while (i := take()) is not None:
+            results[i] = run_unit(spec, *units[i])
+            bar.update()
+        while len(results) < len(order):
+            if errors:
+                raise errors[0]
+            with lock:
+                running = [f for f, i in futures.items() if i not in results]
+            if not running:  # a finished future's callback is submitting the last units
+                time.sleep(0.01)
+                continue
+            done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+            for fut in done:
+                results[futures[fut]] = fut.result()
+                bar.update()
+    except BaseException:
+        with lock:
+            queue.clear()
+            for f in futures:
+                f.cancel()
+        raise
+    return results
 
 
 #: Relative cost of the analyses at paper size (submission order of a parallel build; not a timing claim).
@@ -335,8 +402,9 @@ def build_report(spec: Scenario | str | Path | None = None, *, size: str | None 
     quiet : bool
         No progress bar.
     jobs : int, optional
-        Worker processes for the units of the build (module docstring); default the spec's ``report.jobs``,
-        else ``os.cpu_count()``.  ``1`` runs everything in this process.  The report is the same for any value.
+        Processes running the units of the build, this one included (module docstring); default the spec's
+        ``report.jobs``, else ``os.cpu_count()``.  ``1`` runs everything in this process.  The report is the
+        same for any value.
     scheduler : str, optional
         Address of a Dask scheduler (``"tcp://host:8786"``) to run the units on.
     dask_local : int, optional
