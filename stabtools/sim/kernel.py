@@ -439,11 +439,13 @@ def run(step0, step1, n_steps, dt, v_max, euler, a_lo, a_hi, has_ab, t_sel, n_wa
 
 
 _LOADED: dict[str, object] = {}
-_CALLED: set[int] = set()  # ids of the kernels compiled or loaded in this process
+_CALLED: set[tuple] = set()  # (kernel id, recording dtype): the specialisations compiled or loaded here
 
 
-def _first_call(run, args) -> None:
-    """Call ``run`` for the first time in this process (numba compiles it, or loads it from the disk cache).
+def _first_call(run, args, key) -> None:
+    """Call ``run`` for the first time in this process with these argument types (numba compiles it, or loads
+    it from the disk cache); ``key`` names the specialisation (the scalars are cast to fixed types, so only
+    the recording dtype varies).
 
     LLVM's loop vectoriser is told not to interleave (unroll) the vector loops while it compiles: the ring
     loops are short (``m`` = 40 is 10 vectors of 4), and interleaving by 4 leaves a quarter of each loop to its
@@ -457,7 +459,7 @@ def _first_call(run, args) -> None:
         run(*args)
     finally:
         llvm.set_option("stabtools", "-force-vector-interleave=0")
-    _CALLED.add(id(run))
+    _CALLED.add(key)
 
 
 def _write_once(path: pathlib.Path, text: str) -> None:
@@ -686,16 +688,19 @@ def numba_loop(laws: LawSource):
                 for j, b in enumerate(dyn):
                     D[do[j] + slots[laws.d_group[j]]] = b
             bx, bv, bs, ba = rec.buffers(c0)
-            args = (c0, c1, n_steps, dt, st.v_max, st.scheme == "euler", float(a_lo), float(a_hi),
-                    st.accel_bounds is not None, st.t_sel, st.n_warm, st.n_m0, st.n_m1, st.k_stat or 0,
-                    st.k_rec or 0, rec.j0, nb, m, X, V, off, grp, gst, fol, inv, eng.thresholds, st.hist,
+            # scalars cast to fixed types: one numba specialisation per recording dtype
+            args = (int(c0), int(c1), int(n_steps), float(dt), float(st.v_max), st.scheme == "euler",
+                    float(a_lo), float(a_hi), st.accel_bounds is not None, float(st.t_sel), int(st.n_warm),
+                    int(st.n_m0), int(st.n_m1), int(st.k_stat or 0), int(st.k_rec or 0), int(rec.j0), int(nb),
+                    int(m), X, V, off, grp, gst, fol, inv, eng.thresholds, st.hist,
                     st.hist_f, min_gap, vsum, st.speed_clamped, st.accel_clamped, st.sstd, st.samp, bx, bv, bs,
                     ba, st.dead_scen, st.death_step, st.frozen, st.park, P, po, laws.C, D, do, err, errval,
-                    e_kind, ec, e_total, e_dist)
-            if id(run) in _CALLED:
+                    int(e_kind), ec, e_total, e_dist)
+            key = (id(run), bx.dtype.char)
+            if key in _CALLED:
                 run(*args)
             else:
-                _first_call(run, args)
+                _first_call(run, args, key)
             if err[0]:
                 step = int(err[1])
                 what = {1: "gap", 2: "acceleration", 3: "speed"}[int(err[0])]
