@@ -34,6 +34,8 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import importlib
+import multiprocessing
 import os
 import threading
 import time
@@ -328,6 +330,26 @@ def _run_remote(spec: Scenario, units: list, order: list[int], pool, bar) -> dic
     return results
 
 
+#: Modules the units import on first use (numba, casadi, python-control, the plotting modules): imported by
+#: :func:`_preload` before the workers fork, so each worker inherits them instead of importing its own copy.
+_PRELOAD = ("numba", "stabtools.sim.kernel", "stabtools.regions.ringscan", "stabtools.regions.worstcase",
+            "stabtools.linear.closedforms", "stabtools.linear.systems", "stabtools.studies.claims",
+            "stabtools.plotting.linear", "stabtools.plotting.regions", "stabtools.plotting.systems",
+            "stabtools.plotting.validation", "matplotlib.backends.backend_agg")
+
+
+def _preload() -> None:
+    """Import :data:`_PRELOAD` when workers start by ``fork`` (this process imports them anyway, for the units
+    it runs itself); a module that fails to import is left to the unit that needs it."""
+    if multiprocessing.get_start_method(allow_none=False) != "fork":
+        return
+    for name in _PRELOAD:
+        try:
+            importlib.import_module(name)
+        except ImportError:  # pragma: no cover - optional dependency missing: the unit reports it
+            continue
+
+
 def _run_local(spec: Scenario, units: list, order: list[int], pool, workers: int, bar) -> dict[int, UnitResult]:
     """The units on ``workers`` processes of ``pool`` *and* this one, each taking the next unit of ``order``
     when it is free (a worker's finished future hands its process the next unit from its callback; this
@@ -357,6 +379,7 @@ def _run_local(spec: Scenario, units: list, order: list[int], pool, workers: int
             futures[fut] = i
         fut.add_done_callback(submit)
 
+    _preload()
     try:
         for _ in range(workers):
             submit()
