@@ -81,6 +81,25 @@ class _Program:
         for f, args, out in self.ops:
             f(*args, out=out)
 
+    def _rebound(self, state, static, dynamic, out) -> _Program:
+        """The same operations on other buffers: ``state``/``dynamic`` views and ``out`` of the same symbols
+        and size, fresh intermediate buffers; the folded constants (read-only) are shared."""
+        sub = {id(arr): state[sym] for sym, arr in self.state.items()}
+        sub.update({id(arr): dynamic[sym] for sym, arr in self.dynamic.items()})
+        sub[id(self.out)] = out
+        owned = []
+        for b in self._owned:
+            nb = np.empty(self.n)
+            sub[id(b)] = nb
+            owned.append(nb)
+        new = object.__new__(_Program)
+        new.n, new.out, new.state, new.static, new.dynamic = self.n, out, state, static, dynamic
+        new.varying = set(state) | set(dynamic)
+        new.ops = [(f, tuple(sub.get(id(a), a) for a in args), sub.get(id(o), o)) for f, args, o in self.ops]
+        new._memo = {}
+        new._owned = owned
+        return new
+
     # -- helpers -----------------------------------------------------------------------------------
     def _buf(self):
         b = np.empty(self.n)
@@ -269,6 +288,13 @@ def _factored(expr: sp.Expr) -> sp.Expr:
 #: values, which parameters are scheduled): building the loser again is skipped.
 _WINNER: dict[tuple, int] = {}
 
+#: Programs already built, by the same key and the group size: a later batch with the same law, parameter values
+#: and size gets a copy rebound to its own buffers (:meth:`_Program._rebound`) instead of walking the sympy
+#: expression again (~3 ms of a small ``simulate`` call).  Only groups of at most ``_REUSE_MAX_VEHICLES``
+#: vehicles are kept (a key holds a non-uniform parameter's values; larger runs amortise the build anyway).
+_BUILT: dict[tuple, _Program] = {}
+_REUSE_MAX_VEHICLES = 4096
+
 
 def _compile_law(expr, state, static, dynamic, out) -> _Program:
     """The cheaper (fewer per-step operations) of ``expr`` and ``factor_terms(expr)``; same law."""
@@ -281,16 +307,25 @@ def _compile_law(expr, state, static, dynamic, out) -> _Program:
         uniform.append((str(sym), float(flat[0]) if same else np.ascontiguousarray(flat).tobytes()))
     key = (expr, tuple(sorted(uniform, key=lambda u: u[0])), tuple(sorted(map(str, dynamic))),
            tuple(sorted(map(str, state))))
+    small = out.shape[0] <= _REUSE_MAX_VEHICLES
+    built = _BUILT.get((key, out.shape[0])) if small else None
+    if built is not None and built.state.keys() == state.keys() and built.dynamic.keys() == dynamic.keys():
+        return built._rebound(state, static, dynamic, out)
     hit = _WINNER.get(key)
     if hit is not None:
-        return _Program(candidates[hit], state, static, dynamic, out)
-    best, won = None, 0
-    for j, candidate in enumerate(candidates):
-        prog = _Program(candidate, state, static, dynamic, out)
-        if best is None or len(prog.ops) < len(best.ops):
-            best, won = prog, j
-    if len(_WINNER) < 4096:
-        _WINNER[key] = won
+        best = _Program(candidates[hit], state, static, dynamic, out)
+    else:
+        best, won = None, 0
+        for j, candidate in enumerate(candidates):
+            prog = _Program(candidate, state, static, dynamic, out)
+            if best is None or len(prog.ops) < len(best.ops):
+                best, won = prog, j
+        if len(_WINNER) < 4096:
+            _WINNER[key] = won
+    if small:
+        if len(_BUILT) >= 512:
+            _BUILT.pop(next(iter(_BUILT)))
+        _BUILT[(key, out.shape[0])] = best
     return best
 
 
