@@ -59,7 +59,17 @@ def test_exception_midway_keeps_previous_report_and_leaves_no_temp_dir(tmp_path,
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]
 
 
-def test_interrupt_during_the_swap_is_delivered_after_it(tmp_path, monkeypatch):
+@pytest.fixture
+def default_sigint():
+    # Python's own SIGINT handler is what raises KeyboardInterrupt, but a process started with SIGINT ignored
+    # (a background job of a non-interactive shell, nohup) keeps SIG_IGN, and the test then failed unless an
+    # earlier test on the same worker (the notebook client) had happened to install the default handler.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_interrupt_during_the_swap_is_delivered_after_it(tmp_path, monkeypatch, default_sigint):
     out = write_report(_report("old"), tmp_path / "rep")
     real_rename = os.rename
     calls = []
