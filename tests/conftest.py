@@ -1,11 +1,14 @@
-"""Shared test plumbing: non-interactive matplotlib, figures closed after each test, and results that several
-tests only read built once per test session (across pytest-xdist workers too)."""
+"""Shared test plumbing: non-interactive matplotlib, figures closed after each test, results that several
+tests only read built once per test session (across pytest-xdist workers too), and the tests that share an
+expensive fixture kept on one xdist worker."""
 
 from __future__ import annotations
 
 import fcntl
+import inspect
 import os
 import pickle
+from pathlib import Path
 
 # One BLAS/OpenMP thread per process, set before numpy loads: pytest-xdist already runs one worker per core, and
 # a multi-threaded OpenBLAS on a busy machine spins (a 400 x 400 eigvals: 5x the CPU time).  Children (report
@@ -24,6 +27,51 @@ from hypothesis import settings  # noqa: E402
 # Property tests draw the same examples every run: a failure always reproduces.
 settings.register_profile("stabtools", derandomize=True, deadline=None)
 settings.load_profile("stabtools")
+
+
+TESTS = Path(__file__).resolve().parent
+
+
+def _shared_fixtures(item) -> list[str]:
+    """The module- and session-scoped fixtures of this test suite (not pytest's own) that ``item`` uses."""
+    out = []
+    for name in item.fixturenames:
+        defs = item._fixtureinfo.name2fixturedefs.get(name)
+        if not defs or defs[-1].scope not in ("module", "package", "session"):
+            continue
+        try:
+            here = Path(inspect.getfile(defs[-1].func)).resolve().parent == TESTS
+        except TypeError:  # a fixture without a Python source file
+            here = False
+        if here:
+            out.append(f"{Path(inspect.getfile(defs[-1].func)).stem}::{name}")
+    return out
+
+
+def pytest_collection_modifyitems(config, items):
+    """Put the tests that share a module- or session-scoped fixture into one ``xdist_group``.
+
+    With ``--dist loadgroup`` (pyproject addopts) each group runs on one xdist worker, so the fixture is built
+    once (``load`` would hand a module's tests to both workers, each building it) and no worker sits waiting
+    on :func:`session_once`'s lock while another builds.  Tests linked through any shared fixture form one
+    group (union-find over the fixtures); pytest-xdist schedules the larger groups first.  Without xdist the
+    marks do nothing.
+    """
+    parent: dict[str, str] = {}
+
+    def find(x: str) -> str:
+        while parent.setdefault(x, x) != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    shared = [(item, _shared_fixtures(item)) for item in items]
+    for _, names in shared:
+        for a, b in zip(names, names[1:], strict=False):
+            parent[find(a)] = find(b)
+    for item, names in shared:
+        if names:
+            item.add_marker(pytest.mark.xdist_group(find(names[0])))
 
 
 @pytest.fixture(autouse=True)
