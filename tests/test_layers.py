@@ -75,7 +75,10 @@ def _imports(name: str, source: str, is_pkg: bool = False) -> set[str]:
     return found
 
 
-GRAPH = {name: _imports(name, path.read_text(), path.name == "__init__.py") for name, path in MODULES.items()}
+@pytest.fixture(scope="module")
+def graph() -> dict[str, set[str]]:
+    """Every module's stabtools imports (parsed once per module run, not at collection on every xdist worker)."""
+    return {name: _imports(name, path.read_text(), path.name == "__init__.py") for name, path in MODULES.items()}
 
 
 def _layer(name: str) -> int | None:
@@ -91,17 +94,17 @@ def test_every_subpackage_is_a_layer():
 
 
 @pytest.mark.parametrize("name", sorted(n for n in MODULES if _layer(n) is not None))
-def test_no_upward_import(name):
+def test_no_upward_import(name, graph):
     mine = _layer(name)
-    upward = sorted(d for d in GRAPH[name] if _layer(d) is not None and _layer(d) > mine)
+    upward = sorted(d for d in graph[name] if _layer(d) is not None and _layer(d) > mine)
     assert not upward, f"{name} (layer {stabtools.LAYERS[mine]}) imports higher layers: {upward}"
 
 
-def test_no_import_cycle():
+def test_no_import_cycle(graph):
     # Tarjan-free check: depth-first search for a back edge, ignoring the top-level package and
     # sub-package __init__ files (they only re-export).
     inits = {n for n, p in MODULES.items() if p.name == "__init__.py"}
-    graph = {n: {d for d in deps if d not in inits} for n, deps in GRAPH.items() if n not in inits}
+    graph = {n: {d for d in deps if d not in inits} for n, deps in graph.items() if n not in inits}
     state: dict[str, int] = {}
     stack: list[str] = []
 

@@ -8,17 +8,23 @@ import pytest
 
 NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "examples" / "custom_acc_to_ring.ipynb"
 
-nbformat = pytest.importorskip("nbformat", reason="nbformat is not installed (pip install '.[test]')")
-nbclient = pytest.importorskip("nbclient", reason="nbclient is not installed (pip install '.[test]')")
-pytest.importorskip("ipykernel", reason="ipykernel is not installed (pip install '.[test]'): no kernel to run")
+
+@pytest.fixture(scope="module")
+def nb():
+    # Imported here, not at collection: only the worker that runs these tests pays for nbformat/nbclient.
+    nbformat = pytest.importorskip("nbformat", reason="nbformat is not installed (pip install '.[test]')")
+    nbclient = pytest.importorskip("nbclient", reason="nbclient is not installed (pip install '.[test]')")
+    pytest.importorskip("ipykernel", reason="ipykernel is not installed (pip install '.[test]'): no kernel to run")
+    return nbformat, nbclient
 
 
-def test_notebook_runs(tmp_path):
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+def test_notebook_runs(nb, tmp_path):
+    nbformat, nbclient = nb
+    notebook = nbformat.read(NOTEBOOK, as_version=4)
+    client = nbclient.NotebookClient(notebook, timeout=300, kernel_name="python3",
                                      resources={"metadata": {"path": str(tmp_path)}})
     client.execute()
-    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+    outputs = [o for c in notebook.cells if c.cell_type == "code" for o in c.outputs]
     assert not [o for o in outputs if o.output_type == "error"]
     text = "\n".join(str(o.get("text", "")) for o in outputs)
     assert "['v_leader'] ['v']" in text
@@ -27,6 +33,7 @@ def test_notebook_runs(tmp_path):
     assert any("image/png" in o.get("data", {}) for o in outputs)  # the Bode and region figures
 
 
-def test_notebook_is_stored_without_outputs():
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code")
+def test_notebook_is_stored_without_outputs(nb):
+    nbformat, _ = nb
+    notebook = nbformat.read(NOTEBOOK, as_version=4)
+    assert all(not c.get("outputs") for c in notebook.cells if c.cell_type == "code")
