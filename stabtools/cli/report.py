@@ -62,8 +62,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--size", default=None, help="spec size: 'paper' (default) or e.g. 'reduced'")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--jobs", type=integer, default=None, metavar="N",
-                        help="worker processes for the analyses (default: the spec's report.jobs, else all cores;"
-                        " 1: in this process); the report is the same for any N")
+                        help="processes for the analyses: this one and N-1 workers (default: the spec's report.jobs, "
+                        "else all cores; 1: this process only); the report is the same for any N")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--scheduler", metavar="URL", default=None,
                        help='run the analyses on a Dask cluster, e.g. tcp://host:8786 (pip install "stabtools[dask]")')
