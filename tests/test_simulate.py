@@ -90,10 +90,11 @@ def test_bisect_replayed_equals_bisect():
         lo = np.array([0.0, -20.0, 0.3, -1.0, 1e-300])
         hi = np.array([10.0, 5.0, 1e6, 0.5, 2.0])
         for steps in (20, 80, 200):
-            ref = bisect(fun, lo, hi, steps=steps, atol=0.0, rtol=0.0, check_bracket=False)
-            np.testing.assert_array_equal(bisect_replayed(fun, lo, hi, steps=steps), ref)
-            big_lo, big_hi = np.tile(lo, 5), np.tile(hi, 5)  # > 16 brackets: the vectorised replay
-            np.testing.assert_array_equal(bisect_replayed(fun, big_lo, big_hi, steps=steps), np.tile(ref, 5))
+            with np.errstate(over="ignore"):  # exp(1e6) = inf: still monotone, the sign is what both use
+                ref = bisect(fun, lo, hi, steps=steps, atol=0.0, rtol=0.0, check_bracket=False)
+                np.testing.assert_array_equal(bisect_replayed(fun, lo, hi, steps=steps), ref)
+                big_lo, big_hi = np.tile(lo, 5), np.tile(hi, 5)  # > 16 brackets: the vectorised replay
+                np.testing.assert_array_equal(bisect_replayed(fun, big_lo, big_hi, steps=steps), np.tile(ref, 5))
 
 
 @given(st.floats(0.0, 2.0), st.integers(0, 2**31 - 1))
