@@ -163,6 +163,11 @@ def test_every_single_byte_truncation_point_sample(name):
     (("ring", "vehicles"), 3_000_000_000_000, r"^ring\.vehicles: must be <= 100000 \(the max_vehicles limit\)"),
     (("attacks", 0, "delta"), {"start": 0, "stop": 1, "num": 100_000_000},
      r"^attacks\[0\]\.delta: expands to 100000000 values; at most 100000$"),
+    # found by the reliability bench (seed 0): (stop - start) / step overflowed to inf (OverflowError in floor)
+    (("attacks", 0, "delta"), {"start": 0.0, "stop": 1e308, "step": 0.02},
+     r"^attacks\[0\]\.delta: expands to more than 1e308 values"),
+    (("attacks", 0, "delta"), {"start": -1e308, "stop": 1e308, "step": 1.0},
+     r"^attacks\[0\]\.delta: expands to more than 1e308 values"),
 ])
 def test_huge_sizes_are_refused_before_expansion(where, value, message):
     import time

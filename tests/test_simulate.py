@@ -382,3 +382,13 @@ def test_streaming_ttc_counts_match_recorded_trajectories():
     np.testing.assert_allclose(res.stats.speed_std[0], np.std(v[::10], axis=1), atol=1e-12)
     np.testing.assert_allclose(res.stats.mean_speed[0], v[res.times >= 20.0 - 1e-9].mean(), rtol=1e-12)
     assert res.stats.min_gap[0] == pytest.approx(res.gap[0].min())
+
+
+def test_subnormal_dt_sampling_period_is_capped_not_an_overflow():
+    # found by the reliability bench (seed 0): stats_every / 5e-324 s = inf raised OverflowError in round();
+    # a period beyond any run is capped at 2**53 steps (only t = 0 sampled), as for huge periods
+    from stabtools.sim.api import _stride
+
+    assert _stride(1.0, 5e-324, "stats_every") == 2**53
+    assert _stride(1e40, 0.1, "record_every") == 2**53
+    assert _stride(1.0, 0.1, "stats_every") == 10

@@ -300,6 +300,8 @@ def _range(data, path: str) -> tuple[float, ...]:
     if stop < start:
         raise _error(t.sub("stop"), f"must be >= {_num(start)} (start). Got {_num(stop)} instead.")
     count = (stop - start) / step
+    if not math.isfinite(count):  # the span (stop - start) / step overflows: far beyond any limit
+        raise _error(path, "expands to more than 1e308 values ((stop - start) / step overflows); at most 100000")
     n = math.floor(count + 1e-9)
     if n + 1 > 100_000:
         raise _error(path, f"expands to {n + 1} values; at most 100000")

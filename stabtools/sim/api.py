@@ -121,7 +121,8 @@ def _stride(value: float, dt: float, name: str) -> int:
     if not (math.isfinite(value) and value > 0):
         raise ParameterError(f"The '{name}' parameter must be > 0. Got {value!r} instead.")
     # capped at 2**53 steps: a period beyond any run records only t = 0 either way (1e39 overflowed int64)
-    return int(min(max(1, round(value / dt)), 2**53))
+    ratio = value / dt  # inf when dt is subnormal (value / 5e-324): capped like any period beyond the run
+    return int(max(1, round(ratio))) if ratio < 2**53 else 2**53
 
 
 def _steps(value: float, dt: float, name: str) -> int:
