@@ -4,6 +4,6 @@
 May import every other layer; nothing imports it.
 """
 
-from stabtools.cli.main import main
+from stabtools.cli.main import console, main
 
-__all__ = ["main"]
+__all__ = ["console", "main"]

@@ -2,6 +2,6 @@
 
 import sys
 
-from stabtools.cli.main import main
+from stabtools.cli.main import console
 
-sys.exit(main())
+sys.exit(console())

@@ -14,7 +14,9 @@ Exit codes and output (what :func:`main` guarantees for every argument list):
   shows the traceback.
 * ``130``: interrupted (SIGINT): one line ``stabtools: interrupted``.
 
-No call changes global state that outlives it: warning filters are restored on return.
+No call of :func:`main` changes global state that outlives it: warning filters are restored on return.  The
+process entry point :func:`console` (the ``stabtools`` command, ``python -m stabtools.cli``) also defaults the
+BLAS thread count to one before numpy loads (an explicit setting is kept).
 """
 
 from __future__ import annotations
@@ -73,6 +75,30 @@ def _parser() -> argparse.ArgumentParser:
     """:func:`build_parser`, built once per process (about 40 ms of argparse set-up per call otherwise; parsing
     does not change the parser, so every call sees the same one)."""
     return build_parser()
+
+
+#: Environment variables that set the BLAS/OpenMP thread count; :func:`console` sets the first to 1 when none is set.
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def console() -> int:
+    """The ``stabtools`` command and ``python -m stabtools.cli``: :func:`main` on ``sys.argv[1:]`` in a fresh process.
+
+    Before numpy loads, the BLAS thread count defaults to one (``OPENBLAS_NUM_THREADS=1``, unless one of
+    :data:`BLAS_THREAD_VARIABLES` is already set: an explicit setting is kept).  stabtools' matrices are small
+    (the ring Jacobian is ``2m × 2m`` and solved in ``O(m)``; eigen-solves of platoons are tens of rows), and
+    its parallelism is across processes (``--jobs``), so BLAS threads only add start-up work: OpenBLAS's thread
+    pool costs about 0.15 s of CPU when numpy loads and more at each LAPACK call, about 0.5 s of a
+    ``stabtools simulate`` process on a 2-core machine.  Results do not depend on the thread count.
+
+    Returns
+    -------
+    int
+        The exit code of :func:`main`.
+    """
+    if "numpy" not in sys.modules and not any(os.environ.get(k) for k in BLAS_THREAD_VARIABLES):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"  # this process (and its workers) only: it exits after main
+    return main()
 
 
 def main(argv: list[str] | None = None) -> int:
