@@ -172,6 +172,14 @@ KERNEL_VEHICLE_STEP_SECONDS = 5e-8
 KERNEL_STEP_SECONDS = 1e-6
 #: CPU seconds numba takes to compile a kernel for a new set of laws (12–30 s measured; once, cached on disk).
 KERNEL_COMPILE_SECONDS = 30.0
+#: CPU seconds per vehicle-step of the C kernel (:mod:`stabtools.sim.ckernel`; measured ~1e-8 whole call on
+#: 256 attacked 40-vehicle rings; twice that as the upper estimate).
+KERNEL_C_VEHICLE_STEP_SECONDS = 2e-8
+#: ... per time step on top (the ring loop's bookkeeping; the same as numba's).
+KERNEL_C_STEP_SECONDS = 1e-6
+#: CPU seconds the C compiler takes to build a kernel for a new set of laws (gcc 12 -O3: 1.0–1.6 s measured,
+#: including the compiler's start; once, cached on disk).
+KERNEL_C_COMPILE_SECONDS = 3.0
 
 
 def simulation_seconds(*, vehicle_steps: float, steps: float, engine: str = "numpy", compile: bool = False) -> float:
@@ -179,7 +187,8 @@ def simulation_seconds(*, vehicle_steps: float, steps: float, engine: str = "num
 
     ``numpy``: ``steps × NUMPY_STEP_SECONDS + vehicle_steps × NUMPY_VEHICLE_STEP_SECONDS``;
     ``numba``: ``vehicle_steps × KERNEL_VEHICLE_STEP_SECONDS + steps × KERNEL_STEP_SECONDS``, plus
-    ``KERNEL_COMPILE_SECONDS`` when the kernel must be compiled first.
+    ``KERNEL_COMPILE_SECONDS`` when the kernel must be compiled first; ``c``: the same with the
+    ``KERNEL_C_*`` constants.
 
     Parameters
     ----------
@@ -187,10 +196,10 @@ def simulation_seconds(*, vehicle_steps: float, steps: float, engine: str = "num
         ``batch × vehicles × steps``.
     steps : float
         Time steps ``duration / dt``.
-    engine : {"numpy", "numba"}
+    engine : {"numpy", "numba", "c"}
         The engine that would run it.
     compile : bool, default False
-        Whether the compiled kernel is not built yet (``numba`` only).
+        Whether the compiled kernel is not built yet (``numba`` and ``c`` only).
 
     Returns
     -------
@@ -207,7 +216,10 @@ def simulation_seconds(*, vehicle_steps: float, steps: float, engine: str = "num
     if engine == "numba":
         return (float(vehicle_steps) * KERNEL_VEHICLE_STEP_SECONDS + float(steps) * KERNEL_STEP_SECONDS
                 + (KERNEL_COMPILE_SECONDS if compile else 0.0))
-    raise ParameterError(f"unknown engine '{str(engine)[:40]}' for a time estimate; choose from numba, numpy")
+    if engine == "c":
+        return (float(vehicle_steps) * KERNEL_C_VEHICLE_STEP_SECONDS + float(steps) * KERNEL_C_STEP_SECONDS
+                + (KERNEL_C_COMPILE_SECONDS if compile else 0.0))
+    raise ParameterError(f"unknown engine '{str(engine)[:40]}' for a time estimate; choose from c, numba, numpy")
 
 
 def check_seconds(seconds: float, *, what: str, limits: Limits | None = None, command: str = "simulate") -> float:

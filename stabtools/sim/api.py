@@ -69,6 +69,7 @@ import numpy as np
 from stabtools.core.errors import ParameterError, StabilityWarning
 from stabtools.core.limits import Limits, check_seconds, check_simulation, simulation_seconds
 from stabtools.linear.ring import Ring
+from stabtools.sim.ckernel import c_kernel_is_compiled, c_loop
 from stabtools.sim.energy import VTCPEM, VTCPFM, resolve_energy_model
 from stabtools.sim.engine import _Engine
 from stabtools.sim.initial import (
@@ -81,7 +82,7 @@ from stabtools.sim.initial import (
     ring_equilibria,
     ring_modes,
 )
-from stabtools.sim.kernel import KernelUnavailable, kernel_is_compiled, numba_loop, prepare_laws
+from stabtools.sim.kernel import KernelUnavailable, kernel_is_compiled, numba_available, numba_loop, prepare_laws
 from stabtools.sim.results import Collision, SimulationResult, SimulationStats
 from stabtools.sim.schedules import (
     AttackSchedule,
@@ -113,7 +114,7 @@ __all__ = [
 TTC_THRESHOLDS = (1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
 SCHEMES = ("euler", "ballistic")
 #: Engines of :func:`simulate`.
-ENGINES = ("auto", "numba", "numpy", "eager")
+ENGINES = ("auto", "c", "numba", "numpy", "eager")
 
 
 def _stride(value: float, dt: float, name: str) -> int:
@@ -325,46 +326,83 @@ def simulate(
                    energy=energy_model, record_to=record_to)
 
 
-#: Under ``engine="auto"`` a kernel that is not compiled yet (about 30 s of numba compilation, once per set of
-#: laws, cached on disk) is compiled only for runs of at least this many vehicle-steps; smaller runs take the
-#: numpy engine (which does 2e5–1e7 vehicle-steps/s) and say so in ``engine_note``.
+#: Under ``engine="auto"`` a numba kernel that is not compiled yet (about 15–30 s of numba compilation, once per
+#: set of laws, cached on disk) is compiled only for runs of at least this many vehicle-steps; smaller runs take
+#: the numpy engine (which does 2e5–1e7 vehicle-steps/s) and say so in ``engine_note``.
 AUTO_COMPILE_WORK = 2e8
 #: ... or of at least this many time steps, whatever the batch: numpy pays ~50–150 µs of call overhead per
 #: step, so 3e5 steps cost it 15–45 s even for one small ring, about what compiling the kernel costs once
 #: (e.g. ``duration=1, dt=1e-6``: 1e6 steps, ~50 s on numpy; found by the reliability bench).
 AUTO_COMPILE_STEPS = 3e5
+#: The same two thresholds for the C kernel (:mod:`stabtools.sim.ckernel`), from its compile time
+#: ``KERNEL_C_COMPILE_SECONDS`` (:mod:`stabtools.core.limit_checks`; measured 1.0–1.6 s CPU with gcc 12 -O3):
+#: compiling pays once the numpy engine would spend as long, at its best rate (1e7 vehicle-steps/s, so
+#: 1.5 s × 1e7 ≈ 1.5e7 vehicle-steps) or on its per-step overhead alone (≥ 50 µs a step: 1.5 s / 50 µs = 3e4
+#: steps).
+AUTO_C_COMPILE_WORK = 1.5e7
+AUTO_C_COMPILE_STEPS = 3e4
+
+
+def _kernel_backend(eng: _Engine, name: str, laws):
+    """``(compiled, make_loop)`` of the compiled engine ``name`` ("c" or "numba") for the engine's laws;
+    raises :class:`KernelUnavailable` when that engine cannot run here (no compiler, numba missing)."""
+    if name == "c":
+        claws = prepare_laws(eng, lang="c")
+        return c_kernel_is_compiled(claws), lambda: c_loop(claws)
+    if not numba_available():
+        raise KernelUnavailable("numba is not installed")
+    return kernel_is_compiled(laws), lambda: numba_loop(laws)
 
 
 def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0, steps: float = 0.0, limits=None, what=""):
     """``(loop, engine name, note)`` for the requested engine (see :func:`simulate`); the run's estimated CPU
-    time on that engine is checked against ``limits.max_seconds`` before a kernel is compiled or a step run."""
+    time on that engine is checked against ``limits.max_seconds`` before a kernel is compiled or a step run.
+
+    ``"auto"``/``"eager"`` try the C kernel, then numba: the first that is compiled already, or (``"eager"``,
+    or a run at least the size that pays for compiling it: :data:`AUTO_C_COMPILE_WORK`,
+    :data:`AUTO_COMPILE_WORK`, …) that can be built; a kernel that fails to build falls through to the next,
+    then to numpy, the reasons in the note."""
 
     def check(name: str, compile: bool = False, why: str = "") -> None:
         extra = " (after compiling its kernel)" if compile else (f" ({why})" if why else "")
         check_seconds(simulation_seconds(vehicle_steps=work, steps=steps, engine=name, compile=compile),
                       what=f"{what or 'the run'} on the {name} engine{extra}", limits=limits)
 
+    def numpy(why: str):
+        check("numpy", why=re.split(r"[;,(]", why)[0].strip()[:80])
+        return None, "numpy", f"numpy engine ran: {why}"
+
     if engine == "numpy":
         check("numpy")
         return None, "numpy", ""
+    explicit = engine in ("c", "numba")
     try:
         laws = prepare_laws(eng)
-        if engine in ("auto", "eager") and not laws.exact:
+        if not explicit and not laws.exact:
             raise KernelUnavailable(f"the law uses {', '.join(laws.inexact_ops)}, which the compiled kernel "
                                     "evaluates with the C library (may differ from numpy in the last bit); "
-                                    "pass engine='numba' to use it anyway")
-        small = work < AUTO_COMPILE_WORK and steps < AUTO_COMPILE_STEPS
-        compiled = kernel_is_compiled(laws)
-        if engine == "auto" and small and not compiled:
-            raise KernelUnavailable(f"the kernel for these laws is not compiled yet and this run "
-                                    f"({work:.3g} vehicle-steps, {steps:.3g} steps) is too small to pay for "
-                                    "compiling it; "
-                                    "engine='numba' compiles it (once, cached on disk)")
-        check("numba", compile=not compiled)
-        return numba_loop(laws), "numba", ""
+                                    "pass engine='c' or engine='numba' to use it anyway")
     except KernelUnavailable as exc:
-        if engine == "numba":
-            raise ParameterError(f"engine='numba' cannot run this simulation: {exc}") from None
-        check("numpy", why=re.split(r"[;,(]", str(exc))[0].strip()[:80])
-        return None, "numpy", f"numpy engine ran: {exc}"
-
+        if explicit:
+            raise ParameterError(f"engine='{engine}' cannot run this simulation: {exc}") from None
+        return numpy(str(exc))
+    small = {"c": work < AUTO_C_COMPILE_WORK and steps < AUTO_C_COMPILE_STEPS,
+             "numba": work < AUTO_COMPILE_WORK and steps < AUTO_COMPILE_STEPS}
+    skipped: list[str] = []
+    for name in [engine] if explicit else ["c", "numba"]:
+        try:
+            compiled, make = _kernel_backend(eng, name, laws)
+            if engine == "auto" and small[name] and not compiled:
+                skipped.append(f"the {name} kernel for these laws is not compiled yet and this run ({work:.3g} "
+                               f"vehicle-steps, {steps:.3g} steps) is too small to pay for compiling it; "
+                               f"engine='{name}' compiles it (once, cached on disk)")
+                continue
+            check(name, compile=not compiled)
+            loop = make()
+        except KernelUnavailable as exc:
+            if explicit:
+                raise ParameterError(f"engine='{engine}' cannot run this simulation: {exc}") from None
+            skipped.append(f"{name} kernel unavailable: {exc}")
+            continue
+        return loop, name, "; ".join(skipped)
+    return numpy("; ".join(skipped))

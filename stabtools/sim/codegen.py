@@ -42,6 +42,26 @@ _UNARY = {
     np.log: "math.log({0})", np.tanh: "math.tanh({0})", np.sinh: "math.sinh({0})", np.cosh: "math.cosh({0})",
     np.sin: "math.sin({0})", np.cos: "math.cos({0})", np.tan: "math.tan({0})", np.arctan: "math.atan({0})",
 }
+# the same operations as C expressions (:mod:`stabtools.sim.ckernel`): the same NaN rules, ``pow`` for ``**``
+_C_BINARY = {
+    np.add: "({0} + {1})", np.subtract: "({0} - {1})", np.multiply: "({0} * {1})", np.divide: "({0} / {1})",
+    np.power: "pow({0}, {1})", np.maximum: "((({0} >= {1}) | ({0} != {0})) ? {0} : {1})",
+    np.minimum: "((({0} <= {1}) | ({0} != {0})) ? {0} : {1})",
+    np.heaviside: "({0} != {0} ? {0} : ({0} == 0.0 ? {1} : ({0} < 0.0 ? 0.0 : 1.0)))",
+}
+_C_UNARY = {
+    np.negative: "(-{0})", np.sqrt: "sqrt({0})", np.absolute: "fabs({0})", np.exp: "exp({0})",
+    np.log: "log({0})", np.tanh: "tanh({0})", np.sinh: "sinh({0})", np.cosh: "cosh({0})",
+    np.sin: "sin({0})", np.cos: "cos({0})", np.tan: "tan({0})", np.arctan: "atan({0})",
+}
+#: Per language: binary and unary formats, a statement, a per-vehicle view, a per-vehicle index, and the
+#: prelude's uniform constant and offset bindings.
+_LANG = {
+    "python": dict(binary=_BINARY, unary=_UNARY, stmt="{0} = {1}", view="{0} = {1}[{2} + base:{2} + base + m]",
+                   item="{0}[k]", cst="cst{0} = C[{0}]", off="{1}of{0} = {1}o[{0}]"),
+    "c": dict(binary=_C_BINARY, unary=_C_UNARY, stmt="{0} = {1};", view="const double *{0} = {1} + {2} + base;",
+              item="{0}[k]", cst="const double cst{0} = C[{0}];", off="const int64_t {1}of{0} = {1}o_[{0}];"),
+}
 #: Operations whose numpy and C-library results are both correctly rounded (hence bit-identical).
 _EXACT = {np.add, np.subtract, np.multiply, np.divide, np.maximum, np.minimum, np.heaviside, np.negative,
           np.sqrt, np.absolute, _copy}
@@ -82,6 +102,8 @@ class LawSource:
         Every operation is correctly rounded: the kernel is bit-identical to the numpy engine.
     inexact_ops : tuple of str
         Names of the operations that are not (``"tanh"``, ``"power"``, …).
+    lang : str
+        The language of the statements (``"python"`` or ``"c"``).
     """
 
     bodies: tuple
@@ -95,6 +117,7 @@ class LawSource:
     d_group: tuple = ()
     exact: bool = True
     inexact_ops: tuple = ()
+    lang: str = "python"
 
     @property
     def body(self) -> str:
@@ -108,7 +131,7 @@ class LawSource:
 
 
 def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarray],
-               dynamics: list[dict]) -> LawSource:
+               dynamics: list[dict], lang: str = "python") -> LawSource:
     """Print the group programs as scalar statements for one vehicle, one block per group.
 
     Parameters
@@ -121,6 +144,10 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
         Per group: the acceleration view the program writes.
     dynamics : list of dict
         Per group: ``{sympy symbol: buffer}`` of its scheduled parameters.
+    lang : {"python", "c"}
+        ``"python"``: numba-compatible scalar Python (:mod:`stabtools.sim.kernel`); ``"c"``: C99 statements
+        (:mod:`stabtools.sim.ckernel`; each body starts by declaring its ``double`` temporaries and ``acc``).
+        Same operations in the same order either way.
 
     Returns
     -------
@@ -131,6 +158,7 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
     UnsupportedLaw
         If an operation has no scalar form (the numpy engine must then run).
     """
+    fmt = _LANG[lang]
     p_parts: list[np.ndarray] = []
     c_vals: list[float] = []
     dyn_bufs: list[np.ndarray] = []
@@ -146,8 +174,8 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
         head: list[str] = []
         for buf in dynamics[g].values():
             j = len(dyn_bufs)
-            names[id(buf)] = f"dyn{j}[k]"
-            head.append(f"dyn{j} = D[dof{j} + base:dof{j} + base + m]")
+            names[id(buf)] = fmt["item"].format(f"dyn{j}")
+            head.append(fmt["view"].format(f"dyn{j}", "D", f"dof{j}"))
             dyn_bufs.append(buf)
             d_group.append(g)
         for j, buf in enumerate(prog._owned):
@@ -164,8 +192,8 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
                 c_vals.append(float(arr_))
             elif arr_.shape == (prog.n,):
                 j = len(p_parts)
-                names[id(arr)] = f"par{j}[k]"
-                head.append(f"par{j} = P[pof{j} + base:pof{j} + base + m]")
+                names[id(arr)] = fmt["item"].format(f"par{j}")
+                head.append(fmt["view"].format(f"par{j}", "P", f"pof{j}"))
                 p_parts.append(np.ascontiguousarray(arr_))
                 p_group.append(g)
             else:
@@ -175,20 +203,22 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
         for func, args, dst in prog.ops:
             if func is _copy:
                 expr = ref(args[0])
-            elif func in _BINARY and len(args) == 2:
-                expr = _BINARY[func].format(ref(args[0]), ref(args[1]))
-            elif func in _UNARY and len(args) == 1:
-                expr = _UNARY[func].format(ref(args[0]))
+            elif func in fmt["binary"] and len(args) == 2:
+                expr = fmt["binary"][func].format(ref(args[0]), ref(args[1]))
+            elif func in fmt["unary"] and len(args) == 1:
+                expr = fmt["unary"][func].format(ref(args[0]))
             else:
                 raise UnsupportedLaw(f"operation {getattr(func, '__name__', func)!r} has no scalar form")
             if func not in _EXACT:
                 inexact.add(getattr(func, "__name__", str(func)))
-            body.append(f"{ref(dst)} = {expr}")
+            body.append(fmt["stmt"].format(ref(dst), expr))
+        if lang == "c":
+            body.insert(0, "double " + ", ".join([*(f"t{j}" for j in range(len(prog._owned))), "acc"]) + ";")
         bodies.append("\n".join(body) + "\n")
         heads.append("".join(f"{h}\n" for h in head))
-    prelude = "".join([*(f"cst{j} = C[{j}]\n" for j in range(len(c_vals))),
-                       *(f"pof{j} = po[{j}]\n" for j in range(len(p_parts))),
-                       *(f"dof{j} = do[{j}]\n" for j in range(len(dyn_bufs)))])
+    prelude = "".join([*(fmt["cst"].format(j) + "\n" for j in range(len(c_vals))),
+                       *(fmt["off"].format(j, "p") + "\n" for j in range(len(p_parts))),
+                       *(fmt["off"].format(j, "d") + "\n" for j in range(len(dyn_bufs)))])
     po = np.cumsum([0] + [p.size for p in p_parts])[:-1].astype(np.intp)
     P = np.concatenate(p_parts) if p_parts else np.zeros(1)
     C = np.array(c_vals if c_vals else [0.0])
@@ -196,4 +226,4 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
         po = np.zeros(1, np.intp)
     return LawSource(bodies=tuple(bodies), heads=tuple(heads), prelude=prelude, P=P, C=C, po=po, dynamic=dyn_bufs,
                      exact=not inexact, inexact_ops=tuple(sorted(inexact)), p_group=tuple(p_group),
-                     d_group=tuple(d_group))
+                     d_group=tuple(d_group), lang=lang)

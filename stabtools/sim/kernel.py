@@ -55,7 +55,8 @@ from stabtools.sim.codegen import LawSource, UnsupportedLaw, law_source
 from stabtools.sim.energy_models import _kernel_coefficients
 from stabtools.sim.schedules import CallableSchedule
 
-__all__ = ["cache_dir", "numba_available", "kernel_for", "kernel_is_compiled", "numba_loop", "KernelUnavailable"]
+__all__ = ["cache_dir", "numba_available", "kernel_for", "kernel_is_compiled", "numba_loop", "kernel_loop",
+           "KernelUnavailable"]
 
 _TEMPLATE_VERSION = "7"
 
@@ -574,13 +575,15 @@ def kernel_for(laws: LawSource):
     return mod.run
 
 
-def prepare_laws(eng) -> LawSource:
+def prepare_laws(eng, lang: str = "python") -> LawSource:
     """The generated law statements of an engine's groups.
 
     Parameters
     ----------
     eng : stabtools.sim.engine._Engine
         The engine (its compiled law programs and schedules).
+    lang : {"python", "c"}
+        Statements for the numba kernel (default) or for the C kernel (:mod:`stabtools.sim.ckernel`).
 
     Returns
     -------
@@ -599,7 +602,7 @@ def prepare_laws(eng) -> LawSource:
         outs.append(prog.out)
         dynamics.append(prog.dynamic)
     try:
-        return law_source(eng.programs, states, outs, dynamics)
+        return law_source(eng.programs, states, outs, dynamics, lang=lang)
     except UnsupportedLaw as exc:
         raise KernelUnavailable(f"the law cannot be compiled: {exc}") from None
 
@@ -642,11 +645,7 @@ def _group_layout(eng, laws: LawSource) -> tuple:
 
 
 def numba_loop(laws: LawSource):
-    """A ``loop(engine, st)`` for :meth:`_Engine.run` that runs the compiled kernel.
-
-    The kernel works in ring order (each ring's vehicles contiguous, the batch outer); the engine's flat,
-    group-sorted state and per-slot accumulators are converted before the run and written back after it, so
-    :meth:`_Engine.assemble` sees exactly what the numpy loop leaves.
+    """A ``loop(engine, st)`` for :meth:`_Engine.run` that runs the compiled (numba) kernel.
 
     Parameters
     ----------
@@ -656,9 +655,41 @@ def numba_loop(laws: LawSource):
     Returns
     -------
     callable
+        ``loop(eng, st)`` (:func:`kernel_loop`).
+
+    Raises
+    ------
+    KernelUnavailable
+        As :func:`kernel_for`.
+    """
+    return kernel_loop(laws, kernel_for(laws), _first_call)
+
+
+def kernel_loop(laws: LawSource, run, first_call=None):
+    """A ``loop(engine, st)`` for :meth:`_Engine.run` that runs a compiled kernel ``run`` (numba or C).
+
+    The kernel works in ring order (each ring's vehicles contiguous, the batch outer); the engine's flat,
+    group-sorted state and per-slot accumulators are converted before the run and written back after it, so
+    :meth:`_Engine.assemble` sees exactly what the numpy loop leaves.  Attack schedules split the run into
+    chunks (the numpy engine's code sets each chunk's values), and so do full chunk buffers of a streamed
+    recording.
+
+    Parameters
+    ----------
+    laws : LawSource
+        The engine's generated law statements (:func:`prepare_laws`).
+    run : callable
+        ``run(step0, step1, ...)``: the kernel (:func:`kernel_for`, or
+        :func:`stabtools.sim.ckernel.c_kernel_for`).
+    first_call : callable or None
+        ``first_call(run, args, key)`` for the first call of each ``(run, recording dtype)`` in this process
+        (numba's compile options, :func:`_first_call`); ``None``: every call is ``run(*args)``.
+
+    Returns
+    -------
+    callable
         ``loop(eng, st)``.
     """
-    run = kernel_for(laws)
 
     def loop(eng, st) -> None:
         nb, m = eng.nb, eng.m
@@ -697,10 +728,10 @@ def numba_loop(laws: LawSource):
                     ba, st.dead_scen, st.death_step, st.frozen, st.park, P, po, laws.C, D, do, err, errval,
                     int(e_kind), ec, e_total, e_dist)
             key = (id(run), bx.dtype.char)
-            if key in _CALLED:
+            if first_call is None or key in _CALLED:
                 run(*args)
             else:
-                _first_call(run, args, key)
+                first_call(run, args, key)
             if err[0]:
                 step = int(err[1])
                 what = {1: "gap", 2: "acceleration", 3: "speed"}[int(err[0])]
