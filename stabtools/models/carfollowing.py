@@ -17,6 +17,7 @@ References
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
@@ -77,9 +78,9 @@ class Param:
     upper_inclusive: bool = False
     source: str = ""
 
-    @property
+    @functools.cached_property
     def symbol(self) -> sp.Symbol:
-        """The sympy symbol, with assumptions taken from the domain."""
+        """The sympy symbol, with assumptions taken from the domain (built once per record)."""
         if self.lower is not None and self.lower >= 0:
             if self.lower > 0 or not self.lower_inclusive:
                 return sp.Symbol(self.name, positive=True)
@@ -121,6 +122,14 @@ class Param:
         ParameterError
             ``The 'k1' parameter of ovrv must be > 0. Got -0.1 instead.``
         """
+        if type(value) is float:  # the common case, in Python floats: the same comparisons, no array
+            ok = math.isfinite(value)
+            if self.lower is not None:
+                ok = ok and (value >= self.lower if self.lower_inclusive else value > self.lower)
+            if self.upper is not None:
+                ok = ok and (value <= self.upper if self.upper_inclusive else value < self.upper)
+            if ok:
+                return value
         arr = np.asarray(value, dtype=float) if not isinstance(value, bool) else None
         if arr is None or arr.dtype.kind not in "fiu":
             raise ParameterError(f"The '{self.name}' parameter of {owner} must be a number. Got {value!r} instead.")

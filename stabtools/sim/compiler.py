@@ -304,9 +304,9 @@ def _compile_law(expr, state, static, dynamic, out) -> _Program:
         arr = np.asarray(vals, dtype=float)
         flat = arr.reshape(-1)
         same = flat.size and np.all(flat == flat[0])
-        uniform.append((str(sym), float(flat[0]) if same else np.ascontiguousarray(flat).tobytes()))
-    key = (expr, tuple(sorted(uniform, key=lambda u: u[0])), tuple(sorted(map(str, dynamic))),
-           tuple(sorted(map(str, state))))
+        uniform.append((sym.name, float(flat[0]) if same else np.ascontiguousarray(flat).tobytes()))
+    key = (expr, tuple(sorted(uniform, key=lambda u: u[0])), tuple(sorted(s.name for s in dynamic)),
+           tuple(sorted(s.name for s in state)))
     small = out.shape[0] <= _REUSE_MAX_VEHICLES
     built = _BUILT.get((key, out.shape[0])) if small else None
     if built is not None and built.state.keys() == state.keys() and built.dynamic.keys() == dynamic.keys():
@@ -329,8 +329,10 @@ def _compile_law(expr, state, static, dynamic, out) -> _Program:
     return best
 
 
+@lru_cache(maxsize=1024)
 def _exponent_params(model: CarFollowingModel) -> tuple[str, ...]:
-    """Parameters that appear in an exponent: part of the group key, so each group has one value of each."""
+    """Parameters that appear in an exponent: part of the group key, so each group has one value of each
+    (once per model: a walk of the whole sympy tree)."""
     names = set()
     for node in sp.preorder_traversal(model.expr):
         if isinstance(node, sp.Pow):

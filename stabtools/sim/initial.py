@@ -300,13 +300,14 @@ def _gap_function(veh):
     args = tuple(values[n] for n in model.param_names)
     vmax = np.inf if model.max_speed_param is None else float(values[model.max_speed_param])
 
-    def gap(speed):  # the operations of equilibrium_gap (closed-form branch), same order
+    def gap(speed):  # equilibrium_gap's closed-form branch: the same values, fewer numpy calls
         v = np.asarray(speed, dtype=float)
         s = np.asarray(cf.func(v, *args), dtype=float)
         if s.shape != v.shape:
             s = s * np.ones(np.broadcast(v, *args).shape)
-        s = np.where(np.isfinite(s) & (s > 0), s, np.nan)
-        return np.where(~np.isfinite(v) | (v < 0) | (v >= vmax), np.nan, s)
+        # isfinite(s) & (s > 0) & isfinite(v) & (v >= 0) & (v < vmax); NaN fails every comparison
+        ok = (s > 0) & (s < np.inf) & (v >= 0) & (v < vmax)
+        return np.where(ok, s, np.nan)
 
     return gap
 
@@ -319,9 +320,12 @@ def _equilibria(rings, *, iterations=80, with_beta=True, table: _BatchTable | No
     result never depends on the batch, so this changes no value)."""
     tb = _batch_table(rings) if table is None else table
     nb, m = tb.vclass.shape
-    key = np.concatenate([tb.vclass, tb.free.view(np.int64)[:, None]], axis=1)
-    ukey, first, where = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    where = where.reshape(-1)
+    if nb == 1:  # one ring: nothing to share (np.unique over rows costs more than the rest of the set-up)
+        first = where = np.zeros(1, np.intp)
+    else:
+        key = np.concatenate([tb.vclass, tb.free.view(np.int64)[:, None]], axis=1)
+        _, first, where = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        where = where.reshape(-1)
     vclass, target = tb.vclass[first], tb.free[first]
     speed, gaps, beta = _equilibria_unique(tb.reps, vclass, target, iterations, with_beta)
     return speed[where], gaps[where], None if beta is None else beta[where]
