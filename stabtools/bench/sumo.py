@@ -79,7 +79,10 @@ def benchmark(*, quick: bool = False, repeats: int = 3) -> dict:
     dict
         ``sumo.process.{sumo,stabtools}_{wall,cpu}_s`` (medians), ``sumo.process.ratio_cpu`` /
         ``sumo.process.ratio_wall`` (SUMO time / stabtools time: > 1 means stabtools is faster),
-        ``sumo.process.stabtools_engine``; stepping only: ``sumo.wall_s`` (libsumo), ``sumo.stabtools_wall_s``
+        ``sumo.process.stabtools_engine``, the start-up floors ``sumo.process.floor_{python,numpy,numpy_sympy}_
+        {wall,cpu}_s`` (child processes that only start Python / import numpy / import numpy and sympy) and
+        ``sumo.process.needed_for_3x_cpu_s`` (a third of SUMO's CPU time); stepping only: ``sumo.wall_s``
+        (libsumo), ``sumo.stabtools_wall_s``
         (compiled kernel), ``sumo.stabtools_numpy_wall_s``, their vehicle-steps per second and
         ``sumo.ratio_stabtools_over_sumo`` (kernel) / ``sumo.ratio_numpy_over_sumo``.
     """
@@ -100,21 +103,22 @@ def benchmark(*, quick: bool = False, repeats: int = 3) -> dict:
     ic, x0, v0 = _initial(ring, 1.0, 0)
     out: dict = {"sumo.vehicles": m, "sumo.steps": n, "sumo.duration_s": dur}
     kw = dict(duration=dur, dt=dt, scheme="euler", initial=ic, check_dt=False)
-    simulate(ring, **{**kw, "duration": 10.0}, engine="numba")  # compile / load the kernel (not timed)
+    # compile / load the compiled kernel the CLI's engine="auto" then picks (C, else numba; not timed)
+    compiled = simulate(ring, **{**kw, "duration": 10.0}, engine="eager").engine
     with tempfile.TemporaryDirectory() as tmp:
         ex = export_ring(ring, tmp, x0=x0, v0=v0, dt=dt, duration=dur, scheme="euler")
         # stepping only
         sumo_s = run_sumo(ex, n, record=False)["wall_s"]
         times, ran = {}, {}
-        for eng in ("numba", "numpy"):
+        for eng in (compiled, "numpy"):
             t0 = time.perf_counter()
             ran[eng] = simulate(ring, **kw, engine=eng).engine
             times[eng] = time.perf_counter() - t0
-        out.update({"sumo.wall_s": sumo_s, "sumo.stabtools_wall_s": times["numba"],
+        out.update({"sumo.wall_s": sumo_s, "sumo.stabtools_wall_s": times[compiled],
                     "sumo.stabtools_numpy_wall_s": times["numpy"], "sumo.vehicle_steps_per_s": vs / sumo_s,
-                    "sumo.stabtools_vehicle_steps_per_s": vs / times["numba"],
-                    "sumo.ratio_stabtools_over_sumo": sumo_s / times["numba"],
-                    "sumo.ratio_numpy_over_sumo": sumo_s / times["numpy"], "sumo.stabtools_engine": ran["numba"]})
+                    "sumo.stabtools_vehicle_steps_per_s": vs / times[compiled],
+                    "sumo.ratio_stabtools_over_sumo": sumo_s / times[compiled],
+                    "sumo.ratio_numpy_over_sumo": sumo_s / times["numpy"], "sumo.stabtools_engine": ran[compiled]})
         # whole processes
         sumo_exe = shutil.which("sumo")
         if sumo_exe is None:
@@ -123,18 +127,25 @@ def benchmark(*, quick: bool = False, repeats: int = 3) -> dict:
         sumo_argv = [sumo_exe, "-c", os.fspath(ex.config), "--no-step-log", "--no-warnings", "--duration-log.disable"]
         st_argv = [*_stabtools_argv(), "simulate", "--acc-every", "0", "--vehicles", str(m), "--length", str(L),
                    "--dt", str(dt), "--duration", str(dur), "--scheme", "euler", "--json"]
-        rows = {"sumo": [], "stabtools": []}
+        # the start-up floor of any Python process that simulates a sympy-defined law, in the environment
+        # the stabtools command gives itself (one BLAS thread, stabtools.cli.main.console)
+        floor_env = {**os.environ, "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
+        floors = {"python": "pass", "numpy": "import numpy", "numpy_sympy": "import numpy, sympy"}
+        rows = {"sumo": [], "stabtools": [], **{f"floor_{k}": [] for k in floors}}
         engine = None
         for _ in range(reps):
             rows["sumo"].append(process_times(sumo_argv)[:2])
             wall, cpu, text = process_times(st_argv)
             rows["stabtools"].append((wall, cpu))
             engine = json.loads(text).get("engine", engine)
+            for k, code in floors.items():
+                rows[f"floor_{k}"].append(process_times([sys.executable, "-c", code], env=floor_env)[:2])
     for who, r in rows.items():
         out[f"sumo.process.{who}_wall_s"] = statistics.median(w for w, _ in r)
         out[f"sumo.process.{who}_cpu_s"] = statistics.median(c for _, c in r)
     out["sumo.process.ratio_wall"] = out["sumo.process.sumo_wall_s"] / out["sumo.process.stabtools_wall_s"]
     out["sumo.process.ratio_cpu"] = out["sumo.process.sumo_cpu_s"] / out["sumo.process.stabtools_cpu_s"]
     out["sumo.process.stabtools_engine"] = engine
+    out["sumo.process.needed_for_3x_cpu_s"] = out["sumo.process.sumo_cpu_s"] / 3.0
     out["sumo.process.repeats"] = reps
     return out
