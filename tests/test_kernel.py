@@ -1,10 +1,11 @@
-"""The compiled (numba) ring kernel against the numpy engine, the independent reference.
+"""The numba ring kernel (the fallback compiled engine) and the engine choice of ``simulate``.
 
-Every reference number here comes from ``simulate(..., engine="numpy")`` on the same input (the numpy engine is
-tested on its own in tests/test_simulate.py).  Laws built only from correctly rounded operations (+ − × ÷, sqrt,
-max/min) must agree bit for bit; laws with tanh (OVM, FVDM, a saturating custom ACC) use the C library's tanh in
-the kernel and numpy's SIMD tanh in the reference, so there the bound is the issue's: speeds within 1e-9 m/s
-after 300 s on stable rings, identical collision steps and clamp counts.
+Reference numbers come from ``simulate(..., engine="numpy")`` on the same input (the numpy engine is tested on
+its own in tests/test_simulate.py) and from the C kernel (tested against numpy in tests/test_ckernel.py, which
+holds the full set of bit-identity tests).  numba is tested on a representative subset that compiles one numba
+kernel (the laws of ``exact_batch``, float64 recording; cold CI pays ~15 s per numba kernel): bit-identical to
+numpy and to the C kernel with clamps, a collision, TTC, schedules-free chunks of a streamed recording and
+energy.  The engine-choice tests monkeypatch whether a kernel "is compiled" and whether a compiler exists.
 """
 
 from __future__ import annotations
@@ -12,123 +13,55 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("numba")
+from stabtools.core.errors import ParameterError
+from stabtools.sim.api import CallableSchedule, InitialCondition, simulate
+from stabtools.sim.ckernel import c_available
+from stabtools.sim.kernel import KernelUnavailable, numba_available
+from tests.test_ckernel import EXACT_KW, N, assert_same, exact_batch, tanh_batch
 
-from stabtools.core.errors import ParameterError  # noqa: E402
-from stabtools.linear.ring import mixed_ring  # noqa: E402
-from stabtools.models.laws import custom_model, fvdm, idm, ovm, ovrv  # noqa: E402
-from stabtools.sim.api import (  # noqa: E402
-    CallableSchedule,
-    ConstantSchedule,
-    InitialCondition,
-    PiecewiseUniformSchedule,
-    simulate,
-)
-
-N = 20
-LINEAR_ACC = custom_model("k1*(s - eta - tau*v) + k2*dv", {"k1": 0.05, "k2": 0.1, "eta": 21.51, "tau": 2.5})
-TANH_ACC = custom_model("a_max*tanh((k1*(s - s0 - h*v) + k2*dv)/a_max)",
-                        {"a_max": 2.0, "k1": 0.2, "k2": 0.4, "s0": 2.0, "h": 1.5})
+needs_numba = pytest.mark.skipif(not numba_available(), reason="numba is not installed")
+needs_c = pytest.mark.skipif(not c_available(), reason="no C compiler (cc, gcc or clang) on PATH")
 
 
-def exact_batch():
-    """Correctly rounded laws only: IDM, OVRV, Type I/II/combined attacks, a linear custom ACC; one collides."""
-    return [
-        mixed_ring(N, 1300.0, attack="type1", attack_params={"delta": 0.05}),
-        mixed_ring(N, 900.0, attack="type2", attack_params={"delta1": 0.4, "delta2": -0.3}),
-        mixed_ring(N, 1100.0, attack="combined", attack_params={"delta": 0.02, "delta1": 0.1, "delta2": 0.1}),
-        mixed_ring(N, 1000.0, acc=LINEAR_ACC, acc_every=2),
-        mixed_ring(N, 300.0, attack="type1", attack_params={"delta": 0.3}),  # collides
-        mixed_ring(N, 1300.0, acc_every=0, hdv=idm()),
-    ]
-
-
-def tanh_batch():
-    return [
-        mixed_ring(N, 1000.0, hdv=ovm(), acc=ovrv()),
-        mixed_ring(N, 1000.0, hdv=fvdm(), attack="type1", attack_params={"delta": 0.02}),
-        mixed_ring(N, 1000.0, hdv=idm(), acc=TANH_ACC, acc_every=2),
-        mixed_ring(N, 600.0, hdv=ovm(), attack="type2", attack_params={"delta1": 0.3, "delta2": 0.2}),
-    ]
-
-
-def assert_same(ref, res, *, atol=0.0):
-    assert res.engine == "numba" and ref.engine == "numpy"
-    for f in ("final_position", "final_speed", "position", "speed", "gap", "acceleration"):
-        a, b = getattr(ref, f), getattr(res, f)
-        if a is None:
-            assert b is None
-        elif atol == 0:
-            np.testing.assert_array_equal(b, a, err_msg=f)
-        else:
-            scale = 1e3 if f in ("final_position", "position", "gap") else 1.0  # positions: 1e-6 m
-            np.testing.assert_allclose(b, a, rtol=0, atol=atol * scale, err_msg=f)
-    np.testing.assert_array_equal(res.collided, ref.collided)
-    np.testing.assert_array_equal(res.collision_time, ref.collision_time)  # identical collision steps
-    for f in ("speed_clamped", "accel_clamped", "samples", "samples_followers", "window_samples"):
-        np.testing.assert_array_equal(getattr(res.stats, f), getattr(ref.stats, f), err_msg=f)
-    if atol == 0:
-        assert res.collisions == ref.collisions
-        for f in ("ttc_below", "ttc_below_followers", "min_gap", "speed_std", "amplitude_max", "mean_speed"):
-            np.testing.assert_array_equal(getattr(res.stats, f), getattr(ref.stats, f), err_msg=f)
-
-
+@needs_numba
 @pytest.mark.parametrize("scheme", ["euler", "ballistic"])
-def test_exact_laws_bit_identical(scheme):
+def test_numba_exact_laws_bit_identical_to_numpy_and_c(scheme):
     rings = exact_batch()
-    # v_max = 14 m/s below the long rings' equilibrium speeds: the speed clamp acts
-    kw = dict(duration=300.0, scheme=scheme, record_every=1.0, accel_bounds=(-3.0, 1.5), v_max=14.0,
-              initial=InitialCondition(speed=10.0, gap_noise=0.5, dip=3.0), check_dt=False)
-    ref = simulate(rings, engine="numpy", **kw)
-    res = simulate(rings, engine="numba", **kw)  # every operation is correctly rounded: bit-identical
+    ref = simulate(rings, engine="numpy", scheme=scheme, **EXACT_KW)
+    res = simulate(rings, engine="numba", scheme=scheme, **EXACT_KW)  # correctly rounded: bit-identical
     assert ref.collided[4] and not ref.collided[0]
     assert ref.stats.speed_clamped.sum() > 0 and ref.stats.accel_clamped.sum() > 0
-    assert_same(ref, res)
+    assert_same(ref, res, engine="numba")
+    if c_available():
+        assert_same(res, simulate(rings, engine="c", scheme=scheme, **EXACT_KW), ref_engine="numba")
 
 
-@pytest.mark.parametrize("m", [129, 300, 1100])
-def test_long_rings_speed_statistics_bit_identical(m):
-    # rows over 128 vehicles take numpy's pairwise recursion (1100: three levels); the kernel walks it with a
-    # stack and must give numpy's own sums (speed_std, amplitude) to the last bit (independent: numpy engine)
-    ring = mixed_ring(m, 30.0 * m, attack="type1", attack_params={"delta": 0.05})
-    kw = dict(duration=20.0, initial=InitialCondition(gap_noise=0.5, dip=2.0), check_dt=False)
-    ref = simulate(ring, engine="numpy", **kw)
-    res = simulate(ring, engine="numba", **kw)
-    assert np.all(np.isfinite(ref.stats.speed_std)) and np.all(ref.stats.speed_std > 0)
-    assert_same(ref, res)
+@needs_numba
+def test_numba_streamed_recording_and_energy(tmp_path, monkeypatch):
+    # the same kernel in chunks (a streamed recording flushed every 3 samples, one partial) with energy on:
+    # equal to its in-memory run and to the numpy engine (energy through VT-CPEM's exp: within 1e-9 relative)
+    import stabtools.sim.engine as engine_mod
 
-
-@pytest.mark.parametrize("scheme", ["euler", "ballistic"])
-def test_tanh_laws_within_1e9(scheme):
-    rings = tanh_batch()
-    kw = dict(duration=300.0, scheme=scheme, record_every=5.0, accel_bounds=(-3.0, 1.5),
-              initial=InitialCondition(speed=8.0, gap_noise=0.3), check_dt=False)
+    rings = exact_batch()
+    kw = dict(duration=60.0, record_every=0.7, initial=InitialCondition(gap_noise=0.5), check_dt=False,
+              energy="vt-cpem", warmup=5.0)
     ref = simulate(rings, engine="numpy", **kw)
-    auto = simulate(rings, engine="auto", **kw)
-    assert auto.engine == "numpy" and "tanh" in auto.engine_note  # auto keeps the reference for these laws
-    res = simulate(rings, engine="numba", **kw)
-    assert_same(ref, res, atol=1e-9)
-
-
-def test_piecewise_uniform_and_constant_schedules():
-    rings = [mixed_ring(N, 1000.0, attack="type1", attack_params={"delta": 0.0})] * 3
-    ics = [InitialCondition(gap_noise=0.3, seed=k) for k in range(3)]
-    for sched in (PiecewiseUniformSchedule(param="delta", lo=-0.1, hi=0.2, hold=5.0, start=10.0),
-                  PiecewiseUniformSchedule(param="delta", lo=-0.1, hi=0.1, hold=2.5, per_scenario=True),
-                  ConstantSchedule(param="delta", value=0.08, start=20.0, stop=150.0)):
-        kw = dict(duration=200.0, schedule=sched, record_every=0.5, initial=ics, scheme="ballistic")
-        assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="numba", **kw))
-
-
-def test_type2_schedule_on_two_gains():
-    rings = [mixed_ring(N, 900.0, attack="type2", attack_params={"delta1": 0.0, "delta2": 0.0})] * 2
-    sched = [PiecewiseUniformSchedule(param="delta1", lo=-0.2, hi=0.5, hold=4.0),
-             ConstantSchedule(param="delta2", value=-0.3, start=30.0)]
-    kw = dict(duration=150.0, schedule=sched, stats_every=0.5, initial=InitialCondition(gap_noise=0.2), check_dt=False)
-    assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="numba", **kw))
+    mem = simulate(rings, engine="numba", **kw)
+    assert ref.collided.any()
+    assert_same(ref, mem, engine="numba")
+    np.testing.assert_allclose(mem.energy.total, ref.energy.total, rtol=1e-9, atol=0)
+    np.testing.assert_array_equal(mem.energy.distance, ref.energy.distance)  # no exp: bit-identical
+    monkeypatch.setattr(engine_mod, "STREAM_CHUNK_BYTES", 3 * 4 * len(rings) * N * 8)
+    res = simulate(rings, engine="numba", record_to=tmp_path / "rec", **kw)
+    for f in ("position", "speed", "gap", "acceleration"):
+        assert isinstance(getattr(res, f), np.memmap)
+        np.testing.assert_array_equal(getattr(res, f), getattr(mem, f), err_msg=f)
+    np.testing.assert_array_equal(res.energy.total, mem.energy.total)
 
 
 def test_callable_schedule_falls_back_and_says_so():
+    from stabtools.linear.ring import mixed_ring
+
     ring = mixed_ring(N, 1000.0, attack="type1", attack_params={"delta": 0.0})
     sched = CallableSchedule(param="delta", func=lambda t: 0.01)
     res = simulate(ring, duration=5.0, schedule=sched)
@@ -139,56 +72,72 @@ def test_callable_schedule_falls_back_and_says_so():
         simulate(ring, duration=5.0, engine="fast")
 
 
-def test_float32_recording_and_memory_is_per_recorded_sample():
-    ring = mixed_ring(N, 1000.0)
-    res = simulate([ring] * 2, duration=100.0, record_every=10.0, record_dtype="float32")
-    assert res.speed.dtype == np.float32 and res.speed.shape == (2, 11, N)  # O(batch × m × samples)
-    ref = simulate([ring] * 2, duration=100.0, record_every=10.0, engine="numpy")
-    np.testing.assert_array_equal(res.speed, ref.speed.astype(np.float32))
+def _no_compiler(laws):
+    raise KernelUnavailable("no C compiler (stand-in)")
 
 
+@needs_c
 def test_auto_compiles_a_new_kernel_only_for_large_runs(monkeypatch):
-    # engine="auto": an uncompiled kernel (numba compilation takes ~30 s once per law set) is built only when
-    # the run has at least AUTO_COMPILE_WORK vehicle-steps; smaller runs take numpy and say why.
+    # engine="auto": an uncompiled C kernel (~1.5 s to build once per law set) is built only when the run has
+    # at least AUTO_C_COMPILE_WORK vehicle-steps or AUTO_C_COMPILE_STEPS steps; smaller runs take numpy and say
+    # why.  The thresholds are lowered to stand in for the real ones (10 s / 0.1 s = 100 steps × 120 vehicles).
     import stabtools.sim.api as api
 
-    rings = exact_batch()[:1]
+    rings = exact_batch()
+    kw = dict(duration=10.0, engine="auto", check_dt=False)
+    monkeypatch.setattr(api, "c_kernel_is_compiled", lambda laws: False)
     monkeypatch.setattr(api, "kernel_is_compiled", lambda laws: False)
-    small = simulate(rings, duration=10.0, engine="auto", check_dt=False)
-    assert small.engine == "numpy" and "not compiled yet" in small.engine_note
-    monkeypatch.setattr(api, "AUTO_COMPILE_WORK", 1.0)
-    big = simulate(rings, duration=10.0, engine="auto", check_dt=False)
-    assert big.engine == "numba"
-    monkeypatch.setattr(api, "AUTO_COMPILE_WORK", 2e8)
-    # many steps of a small ring: numpy's per-step overhead, not the vehicle-steps, decides (10 s / 0.1 s = 100
-    # steps here; the threshold lowered to 50 steps stands in for 3e5)
-    monkeypatch.setattr(api, "AUTO_COMPILE_STEPS", 50)
-    assert simulate(rings, duration=10.0, engine="auto", check_dt=False).engine == "numba"
-    monkeypatch.setattr(api, "AUTO_COMPILE_STEPS", 3e5)
-    monkeypatch.setattr(api, "kernel_is_compiled", lambda laws: True)
-    assert simulate(rings, duration=10.0, engine="auto", check_dt=False).engine == "numba"
+    small = simulate(rings, **kw)
+    assert small.engine == "numpy" and "c kernel for these laws is not compiled yet" in small.engine_note
+    assert "numba kernel for these laws is not compiled yet" in small.engine_note
+    monkeypatch.setattr(api, "AUTO_C_COMPILE_WORK", 1.0)
+    assert simulate(rings, **kw).engine == "c"
+    monkeypatch.setattr(api, "AUTO_C_COMPILE_WORK", 1.5e7)
+    monkeypatch.setattr(api, "AUTO_C_COMPILE_STEPS", 50)  # many steps of a small ring: numpy's per-step cost
+    assert simulate(rings, **kw).engine == "c"
+    monkeypatch.setattr(api, "AUTO_C_COMPILE_STEPS", 3e4)
+    monkeypatch.setattr(api, "c_kernel_is_compiled", lambda laws: True)
+    assert simulate(rings, **kw).engine == "c"
 
 
-@pytest.mark.parametrize("engine", ["numpy", "numba"])
-def test_streamed_recording_equals_in_memory(engine, tmp_path, monkeypatch):
-    # Reference: the same run recorded in memory (the streamed files must hold exactly those samples).  A chunk
-    # of 3 samples forces many flushes, one of them partial, with a collided scenario among the rings.
-    import stabtools.sim.engine as engine_mod
+@needs_numba
+def test_auto_without_a_compiler_takes_numba_then_numpy(monkeypatch):
+    # no C compiler: auto runs the numba kernel when it is compiled (or the run pays for compiling it), else
+    # numpy; the note says why the C kernel did not run; the numba thresholds are those of numba's compile
+    import stabtools.sim.api as api
 
     rings = exact_batch()
-    kw = dict(duration=60.0, record_every=0.7, initial=InitialCondition(gap_noise=0.5), record_dtype="float32",
-              check_dt=False, engine=engine)
-    ref = simulate(rings, **kw)
-    assert ref.collided.any()
-    per_sample = 4 * len(rings) * N * 4
-    monkeypatch.setattr(engine_mod, "STREAM_CHUNK_BYTES", 3 * per_sample)
-    res = simulate(rings, record_to=tmp_path / "rec", **kw)
-    for f, name in zip(("position", "speed", "gap", "acceleration"), engine_mod.RECORD_FILES, strict=True):
-        arr = getattr(res, f)
-        assert isinstance(arr, np.memmap) and arr.shape == ref.speed.shape and arr.dtype == np.float32
-        np.testing.assert_array_equal(arr, getattr(ref, f), err_msg=f)
-        np.testing.assert_array_equal(np.load(tmp_path / "rec" / name), getattr(ref, f), err_msg=name)
-    np.testing.assert_array_equal(res.final_speed, ref.final_speed)
+    kw = dict(duration=10.0, engine="auto", check_dt=False)
+    monkeypatch.setattr(api, "c_kernel_is_compiled", _no_compiler)
+    monkeypatch.setattr(api, "kernel_is_compiled", lambda laws: True)
+    res = simulate(rings, **kw)
+    assert res.engine == "numba" and res.engine_note == "c kernel unavailable: no C compiler (stand-in)"
+    assert_same(simulate(rings, engine="numpy", check_dt=False, duration=10.0), res, engine="numba")
+    monkeypatch.setattr(api, "kernel_is_compiled", lambda laws: False)
+    small = simulate(rings, **kw)
+    assert small.engine == "numpy" and "no C compiler" in small.engine_note and "numba kernel" in small.engine_note
+    monkeypatch.setattr(api, "AUTO_COMPILE_WORK", 1.0)
+    assert simulate(rings, **kw).engine == "numba"
+    monkeypatch.setattr(api, "numba_available", lambda: False)
+    none = simulate(rings, **kw)
+    assert none.engine == "numpy" and "numba is not installed" in none.engine_note
+
+
+@needs_c
+def test_eager_compiles_whatever_the_size_and_keeps_auto_s_exactness_rule(monkeypatch):
+    # engine="eager" (the report's runs): the kernel even for a small run whose kernel "is not compiled yet"
+    # (auto takes numpy there, test above), the same floats as numpy; laws with inexact operations still run
+    # the numpy reference, as under auto.
+    import stabtools.sim.api as api
+
+    rings = exact_batch()
+    monkeypatch.setattr(api, "c_kernel_is_compiled", lambda laws: False)
+    eager = simulate(rings, duration=10.0, engine="eager", check_dt=False)
+    assert eager.engine == "c"
+    assert_same(simulate(rings, duration=10.0, engine="numpy", check_dt=False), eager)
+    tanh = simulate(tanh_batch()[:1], duration=5.0, engine="eager", check_dt=False,
+                    initial=InitialCondition(speed=8.0, gap_noise=0.3))
+    assert tanh.engine == "numpy" and "tanh" in tanh.engine_note
 
 
 def test_record_to_needs_record_every(tmp_path):
@@ -196,50 +145,17 @@ def test_record_to_needs_record_every(tmp_path):
         simulate(exact_batch()[:1], duration=1.0, record_to=tmp_path)
 
 
-def test_frozen_scenarios_clamped_like_numpy_when_zero_is_outside_the_bounds():
-    # accel_bounds = (0.05, 2): nobody can brake, the short rings collide; the numpy engine then clamps (and
-    # counts) the frozen scenarios' zero acceleration every step.  The kernel skips frozen rings but must count
-    # the same.
-    rings = exact_batch()
-    kw = dict(duration=60.0, accel_bounds=(0.05, 2.0), record_every=1.0, check_dt=False)
-    ref = simulate(rings, engine="numpy", **kw)
-    assert ref.collided.any() and ref.stats.accel_clamped[ref.collided].min() > 0
-    assert_same(ref, simulate(rings, engine="numba", **kw))
-
-
-@pytest.mark.parametrize("bounds", [None, (-5.0, 5.0)])
-def test_nonfinite_state_error_is_the_numpy_engines(bounds):
-    # The kernel runs ring by ring; the error must still be the one the numpy engine raises (lowest phase,
-    # then lowest slot).  With accel_bounds the NaN acceleration is caught as such, else as a NaN speed.
-    from stabtools.core.errors import SimulationError
-    from stabtools.linear.ring import Ring, Vehicle
-
-    bad = custom_model("k*log(s - 20)", {"k": 1.0})  # NaN once a gap drops below 20 m
-    good = custom_model("0*s + c", {"c": 0.0})
-    rings = [Ring((Vehicle(good), Vehicle(good)), 60.0), Ring((Vehicle(bad), Vehicle(good)), 60.0),
-             Ring((Vehicle(good), Vehicle(bad)), 60.0)]
-    ics = [InitialCondition(speed=5.0), InitialCondition(speed=5.0, dip=5.0, dip_vehicle=0),
-           InitialCondition(speed=5.0, dip=5.0, dip_vehicle=1)]
-    msgs = []
-    for engine in ("numpy", "numba"):
-        with pytest.raises(SimulationError) as exc:
-            simulate(rings, duration=10, initial=ics, check_dt=False, accel_bounds=bounds, engine=engine)
-        msgs.append(str(exc.value))
-    assert msgs[0] == msgs[1]
-    assert ("acceleration" if bounds else "speed") in msgs[0]
-
-
-def test_eager_compiles_whatever_the_size_and_keeps_auto_s_exactness_rule(monkeypatch):
-    # engine="eager" (the report's runs): the kernel even for a small run whose kernel "is not compiled yet"
-    # (auto takes numpy there, test above), the same floats as numpy; laws with inexact operations still run
-    # the numpy reference, as under auto.
+def test_max_seconds_refuses_before_compiling(monkeypatch):
+    # the run's estimate on the engine that would run (here C, including its compile time) is checked against
+    # limits.max_seconds before any kernel is built: 1e6 steps × 120 vehicles at 2e-8 s + 1e-6 s per step
+    # (stabtools.core.limit_checks) is ~3.4 s, over a 1 s limit
     import stabtools.sim.api as api
+    from stabtools.core.limits import DEFAULT_LIMITS
 
-    rings = exact_batch()[:1]
-    monkeypatch.setattr(api, "kernel_is_compiled", lambda laws: False)
-    eager = simulate(rings, duration=10.0, engine="eager", check_dt=False)
-    assert eager.engine == "numba"
-    assert_same(simulate(rings, duration=10.0, engine="numpy", check_dt=False), eager)
-    tanh = simulate(tanh_batch()[:1], duration=5.0, engine="eager", check_dt=False,
-                    initial=InitialCondition(speed=8.0, gap_noise=0.3))
-    assert tanh.engine == "numpy" and "tanh" in tanh.engine_note
+    built = []
+    monkeypatch.setattr(api, "c_loop", lambda laws: built.append(laws))
+    monkeypatch.setattr(api, "c_kernel_is_compiled", lambda laws: True)
+    with pytest.raises(ParameterError, match="on the c engine"):
+        simulate(exact_batch(), duration=1e5, engine="c", check_dt=False,
+                 limits=DEFAULT_LIMITS.replace(max_seconds=1, max_vehicle_steps=10**12, max_steps=10**12))
+    assert built == []

@@ -198,17 +198,21 @@ def simulate(
         (:func:`euler_dt_bound`; ``scheme="euler"`` only).  The bound comes from the ring's eigenvalues,
         computed per Bloch wave number of the ring's periodic pattern (cost ``O(m p²)`` for a pattern of
         period ``p``; exact, see :func:`~stabtools.sim.initial.ring_modes`).
-    engine : {"auto", "numba", "numpy", "eager"}
-        ``"numpy"``: the reference engine (in-place numpy ufuncs).  ``"numba"``: the compiled kernel
-        generated from the laws' sympy expressions (:mod:`stabtools.sim.kernel`; raises if it cannot run).
-        ``"auto"`` (default): the compiled kernel when numba is importable, the laws compile and every law
-        operation is correctly rounded (then the kernel is bit-identical to the numpy engine); otherwise
-        numpy, with the reason in :attr:`SimulationResult.engine_note`.  A :class:`CallableSchedule` always
-        runs numpy under ``"auto"``, and so does a run of fewer than :data:`AUTO_COMPILE_WORK` vehicle-steps
-        and fewer than :data:`AUTO_COMPILE_STEPS` steps whose kernel is not compiled yet (numba compiles a
-        kernel once per set of laws, ~30 s, cached on disk).  ``"eager"``: as ``"auto"``, but compiles a missing
-        kernel whatever the run's size (for a caller that runs many small batches of the same laws, such as
-        the report; the results are the same, the engines being bit-identical where ``"auto"`` compiles).
+    engine : {"auto", "c", "numba", "numpy", "eager"}
+        ``"numpy"``: the reference engine (in-place numpy ufuncs).  ``"c"``: the compiled C kernel generated
+        from the laws' sympy expressions (:mod:`stabtools.sim.ckernel`; built with the system's C compiler in
+        ~1.5 s once per set of laws, cached on disk; raises if it cannot run).  ``"numba"``: the same kernel
+        compiled by numba (:mod:`stabtools.sim.kernel`; ~15–30 s to compile; raises if it cannot run).
+        ``"auto"`` (default): the C kernel when a C compiler works, else the numba kernel when numba is
+        importable, provided the laws compile and every law operation is correctly rounded (then either
+        kernel is bit-identical to the numpy engine); otherwise numpy, with the reason in
+        :attr:`SimulationResult.engine_note` (which also says why a preferred kernel did not run).  A
+        :class:`CallableSchedule` always runs numpy under ``"auto"``, and so does a run too small to pay for
+        compiling a kernel that is not compiled yet: fewer than :data:`AUTO_C_COMPILE_WORK` vehicle-steps and
+        :data:`AUTO_C_COMPILE_STEPS` steps for the C kernel (:data:`AUTO_COMPILE_WORK`,
+        :data:`AUTO_COMPILE_STEPS` for numba's).  ``"eager"``: as ``"auto"``, but compiles a missing kernel
+        whatever the run's size (for a caller that runs many small batches of the same laws, such as the
+        report; the results are the same, the engines being bit-identical where ``"auto"`` compiles).
     record_dtype : {"float64", "float32"}
         dtype of the recorded trajectories (``float32`` halves their memory; the run itself is float64).
     record_to : str or os.PathLike or None
@@ -344,14 +348,16 @@ AUTO_C_COMPILE_STEPS = 3e4
 
 
 def _kernel_backend(eng: _Engine, name: str, laws):
-    """``(compiled, make_loop)`` of the compiled engine ``name`` ("c" or "numba") for the engine's laws;
-    raises :class:`KernelUnavailable` when that engine cannot run here (no compiler, numba missing)."""
+    """``(compiled, make_loop)`` of the compiled engine ``name`` ("c" or "numba"); ``laws(lang)`` gives the
+    engine's generated law statements; raises :class:`KernelUnavailable` when that engine cannot run here (no
+    compiler, numba missing)."""
     if name == "c":
-        claws = prepare_laws(eng, lang="c")
+        claws = laws("c")
         return c_kernel_is_compiled(claws), lambda: c_loop(claws)
     if not numba_available():
         raise KernelUnavailable("numba is not installed")
-    return kernel_is_compiled(laws), lambda: numba_loop(laws)
+    plaws = laws("python")
+    return kernel_is_compiled(plaws), lambda: numba_loop(plaws)
 
 
 def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0, steps: float = 0.0, limits=None, what=""):
@@ -376,10 +382,17 @@ def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0, steps: float
         check("numpy")
         return None, "numpy", ""
     explicit = engine in ("c", "numba")
+    made: dict[str, object] = {}
+
+    def laws(lang: str):
+        if lang not in made:
+            made[lang] = prepare_laws(eng, lang=lang)
+        return made[lang]
+
     try:
-        laws = prepare_laws(eng)
-        if not explicit and not laws.exact:
-            raise KernelUnavailable(f"the law uses {', '.join(laws.inexact_ops)}, which the compiled kernel "
+        first = laws("c" if engine != "numba" else "python")  # same checks and exactness in either language
+        if not explicit and not first.exact:
+            raise KernelUnavailable(f"the law uses {', '.join(first.inexact_ops)}, which the compiled kernel "
                                     "evaluates with the C library (may differ from numpy in the last bit); "
                                     "pass engine='c' or engine='numba' to use it anyway")
     except KernelUnavailable as exc:

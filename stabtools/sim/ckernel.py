@@ -27,6 +27,7 @@ May import: ``stabtools.core``, and of ``sim``: ``kernel``, ``codegen``, ``engin
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
 import shutil
@@ -39,7 +40,7 @@ import numpy as np
 from stabtools.sim.codegen import LawSource
 from stabtools.sim.kernel import KernelUnavailable, cache_dir, kernel_loop
 
-__all__ = ["CFLAGS", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_loop"]
+__all__ = ["CFLAGS", "c_available", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_loop"]
 
 _TEMPLATE_VERSION = "c1"
 #: Flags of every kernel compile (``-mprefer-vector-width=512`` was measured and not kept, see docs/bench.rst).
@@ -441,6 +442,21 @@ def c_compiler() -> tuple[str, str]:
     return hit
 
 
+def c_available() -> bool:
+    """Whether a C compiler for the kernels is found and runs (:func:`c_compiler`).
+
+    Returns
+    -------
+    bool
+    """
+    try:
+        c_compiler()
+    except KernelUnavailable:
+        return False
+    return True
+
+
+@functools.lru_cache(maxsize=1)
 def _cpu_flags() -> str:
     try:
         with open("/proc/cpuinfo") as fh:
@@ -450,12 +466,20 @@ def _cpu_flags() -> str:
 
 
 def _paths(laws: LawSource) -> tuple[str, object, object, tuple]:
-    """``(C text, .c path, .so path, compile command without the output)``."""
-    text = _c_text(laws)
+    """``(C text, .c path, .so path, compile command without the output)``, memoised per law text, compiler
+    and cache directory."""
     cc, version = c_compiler()
-    key = hashlib.sha256("\0".join([text, cc, version, *CFLAGS, _cpu_flags()]).encode()).hexdigest()[:24]
     root = cache_dir() / "kernels"
-    return text, root / f"stk_{key}.c", root / f"stk_{key}.so", (cc, *CFLAGS)
+    memo = (laws.prelude, laws.body, cc, str(root), CFLAGS)
+    hit = _PATHS.get(memo)
+    if hit is None:
+        text = _c_text(laws)
+        key = hashlib.sha256("\0".join([text, cc, version, *CFLAGS, _cpu_flags()]).encode()).hexdigest()[:24]
+        hit = _PATHS[memo] = (text, root / f"stk_{key}.c", root / f"stk_{key}.so", (cc, *CFLAGS))
+    return hit
+
+
+_PATHS: dict[tuple, tuple] = {}
 
 
 def c_kernel_is_compiled(laws: LawSource) -> bool:
