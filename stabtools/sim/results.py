@@ -195,10 +195,11 @@ class SimulationResult:
     stats : SimulationStats
     dt_bound : ndarray (batch,)
         Forward-Euler ``dt`` bound [s] of each ring's linearisation (NaN where not checked).
-    engine : {"numpy", "numba"}
+    engine : {"numpy", "c", "numba"}
         The engine that ran.
     engine_note : str
-        Why ``engine="auto"`` ran numpy (empty when it ran the compiled kernel or numpy was asked for).
+        Why the engine that ran is not the preferred one (e.g. why ``engine="auto"`` ran numpy, or numba
+        instead of the C kernel); empty when it ran the preferred kernel or numpy was asked for.
     energy : EnergyResult or None
         Energy or fuel accumulated inside the time loop (``simulate(..., energy=...)``): arrays
         ``(batch, m)`` of per-vehicle totals (fuel [L] or battery energy [J]), distance [m] and time [s]
