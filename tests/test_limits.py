@@ -141,12 +141,15 @@ def test_simulate_api_rejects_oversized_runs_before_work_starts():
 
 def test_simulation_seconds_follows_its_documented_formula():
     """The estimate is the docstring's formula: numpy 1e6 steps × 10 vehicles = 1e6 × 150 µs + 1e7 × 0.1 µs
-    = 151 s; the kernel 1e6 × 20 vehicles = 2e7 × 50 ns + 1e6 × 1 µs = 2 s, + 30 s when it must compile."""
+    = 151 s; the numba kernel 1e6 × 20 vehicles = 2e7 × 50 ns + 1e6 × 1 µs = 2 s, + 30 s when it must compile;
+    the C kernel 2e7 × 20 ns + 1e6 × 1 µs = 1.4 s, + 3 s when it must compile."""
     from stabtools.core.limits import simulation_seconds
 
     assert simulation_seconds(vehicle_steps=1e7, steps=1e6, engine="numpy") == pytest.approx(151.0)
     assert simulation_seconds(vehicle_steps=2e7, steps=1e6, engine="numba") == pytest.approx(2.0)
     assert simulation_seconds(vehicle_steps=2e7, steps=1e6, engine="numba", compile=True) == pytest.approx(32.0)
+    assert simulation_seconds(vehicle_steps=2e7, steps=1e6, engine="c") == pytest.approx(1.4)
+    assert simulation_seconds(vehicle_steps=2e7, steps=1e6, engine="c", compile=True) == pytest.approx(4.4)
     with pytest.raises(ParameterError, match="unknown engine 'gpu'"):
         simulation_seconds(vehicle_steps=1, steps=1, engine="gpu")
 

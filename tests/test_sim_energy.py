@@ -2,7 +2,8 @@
 
 References are independent computations: :func:`~stabtools.sim.energy.energy_from_trajectory` on a
 trajectory recorded at every step, the constant-speed closed forms written out by hand in
-``tests/test_energy.py``, and the numpy engine for the compiled kernel.
+``tests/test_energy.py``, and the numpy engine for the compiled (C) kernel; the numba kernel's energy is
+checked against numpy in tests/test_kernel.py.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import pytest
 from stabtools.core.errors import ParameterError
 from stabtools.linear.ring import ACC, ATTACKED, HDV, mixed_ring
 from stabtools.sim.api import ConstantSchedule, InitialCondition, PiecewiseUniformSchedule, simulate
+from stabtools.sim.ckernel import c_available
 from stabtools.sim.energy import energy_from_trajectory, get_energy_model
 from stabtools.studies.paper_ring import paper_ring
 from tests.test_energy import _cpem_constant, _cpfm_constant
@@ -21,6 +23,7 @@ MODELS = ("vt-cpem", "vt-cpfm")
 N = 20
 #: the paper report's perturbation (reports/paper.toml [simulation]): equilibrium start, 1 m/s dip of vehicle 0
 PAPER_IC = InitialCondition(kind="equilibrium", dip=1.0)
+needs_c = pytest.mark.skipif(not c_available(), reason="no C compiler (cc, gcc or clang) on PATH")
 
 
 def small_batch():
@@ -41,39 +44,39 @@ def _rel(a, b):
 
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("scheme", ["euler", "ballistic"])
+@needs_c
 def test_engines_agree(model, scheme):
-    pytest.importorskip("numba")
     rings = small_batch()
     kw = dict(duration=150.0, dt=0.1, scheme=scheme, initial=InitialCondition(dip=2.0), energy=model,
               warmup=20.0, check_dt=False)
-    ref, res = simulate(rings, engine="numpy", **kw), simulate(rings, engine="numba", **kw)
-    assert res.engine == "numba" and res.collided[-1] and ref.collided[-1]
+    ref, res = simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw)
+    assert res.engine == "c" and res.collided[-1] and ref.collided[-1]
     assert _rel(res.energy.total, ref.energy.total) <= 1e-9
     assert _rel(res.energy.distance, ref.energy.distance) <= 1e-9
     np.testing.assert_array_equal(res.energy.time, ref.energy.time)
 
 
+@needs_c
 @pytest.mark.parametrize("model", MODELS)
 def test_engines_agree_under_schedules(model):
     """The kernel runs in chunks between schedule changes; the energy sums continue across them."""
-    pytest.importorskip("numba")
     rings = small_batch()[:3]
     for sched in (PiecewiseUniformSchedule(param="delta", lo=-0.1, hi=0.2, hold=5.0, start=10.0),
                   ConstantSchedule(param="delta", value=0.08, start=20.0, stop=80.0)):
         rr = [r for r in rings if any(v.model.attack is not None and "delta" in v.model.param_names
                                       for v in r.vehicles)]
         kw = dict(duration=100.0, schedule=sched, initial=InitialCondition(dip=1.0), energy=model)
-        ref, res = simulate(rr, engine="numpy", **kw), simulate(rr, engine="numba", **kw)
+        ref, res = simulate(rr, engine="numpy", **kw), simulate(rr, engine="c", **kw)
         assert _rel(res.energy.total, ref.energy.total) <= 1e-9
 
 
 # -------------------------------------------------------------- independent trajectory computation
 
-@pytest.mark.parametrize("engine", ["numpy", "numba"])
+@pytest.mark.parametrize("engine", ["numpy", "c"])
 @pytest.mark.parametrize("model", MODELS)
 def test_in_loop_equals_trajectory(model, engine):
-    if engine == "numba":
-        pytest.importorskip("numba")
+    if engine == "c" and not c_available():
+        pytest.skip("no C compiler")
     rings = small_batch()
     dt, duration, warmup = 0.1, 120.0, 5.0
     res = simulate(rings, duration=duration, dt=dt, record_every=dt, initial=InitialCondition(dip=2.0),
@@ -102,11 +105,11 @@ def test_measure_window_sets_the_energy_interval():
 
 # ---------------------------------------------------------------------------------- closed forms
 
-@pytest.mark.parametrize("engine", ["numpy", "numba"])
+@pytest.mark.parametrize("engine", ["numpy", "c"])
 @pytest.mark.parametrize("model, closed", [("vt-cpem", _cpem_constant), ("vt-cpfm", _cpfm_constant)])
 def test_equilibrium_ring_is_the_constant_speed_closed_form(model, closed, engine):
-    if engine == "numba":
-        pytest.importorskip("numba")
+    if engine == "c" and not c_available():
+        pytest.skip("no C compiler")
     ring = paper_ring()
     res = simulate(ring, duration=100.0, initial=InitialCondition(kind="equilibrium"), energy=model,
                    engine=engine, stats_every=None)
@@ -155,10 +158,10 @@ def test_attack_raises_energy_on_the_paper_ring():
 
 # ------------------------------------------------------------------------------- no effect, errors
 
-@pytest.mark.parametrize("engine", ["numpy", "numba"])
+@pytest.mark.parametrize("engine", ["numpy", "c"])
 def test_no_energy_no_effect(engine):
-    if engine == "numba":
-        pytest.importorskip("numba")
+    if engine == "c" and not c_available():
+        pytest.skip("no C compiler")
     rings = small_batch()
     kw = dict(duration=60.0, record_every=1.0, initial=InitialCondition(dip=2.0), engine=engine, check_dt=False)
     a, b = simulate(rings, **kw), simulate(rings, energy="vt-cpfm", **kw)

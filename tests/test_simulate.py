@@ -24,7 +24,12 @@ from stabtools.sim.api import (
     ring_equilibria,
     simulate,
 )
+from stabtools.sim.ckernel import c_available
 from stabtools.sim.compiler import _compile_law
+
+#: the engines the independent checks below run on: the numpy reference and the C kernel (bit-identical to numpy
+#: where the laws are exact, tests/test_ckernel.py; here checked against the same independent references)
+ENGINES = ["numpy", pytest.param("c", marks=pytest.mark.skipif(not c_available(), reason="no C compiler"))]
 
 
 def small_ring(n=10, length=350.0, **kw):
@@ -181,11 +186,13 @@ def test_compiled_law_equals_lambdified_law(model):
     np.testing.assert_allclose(out, ref, rtol=1e-13, atol=1e-13)
 
 
-def test_matches_plain_python_loop():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_matches_plain_python_loop(engine):
     # Independent implementation: the per-vehicle math-module loop of the benchmark (same law, same scheme).
     ring = small_ring(attack="type1", attack_params={"delta": 0.04})
     ic = InitialCondition(gap_noise=0.5, dip=1.0)
-    res = simulate(ring, duration=30, initial=ic)
+    res = simulate(ring, duration=30, initial=ic, engine=engine)
+    assert res.engine == engine
     x, v = python_loop(ring, duration=30, initial=ic)
     np.testing.assert_allclose(res.final_position[0], x, atol=1e-9)
     np.testing.assert_allclose(res.final_speed[0], v, atol=1e-9)
@@ -253,7 +260,8 @@ def test_large_dt_warns_with_bound():
 # -- collisions, errors -------------------------------------------------------------------------------------
 
 
-def test_collision_detected_and_frozen():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_collision_detected_and_frozen(engine):
     # Two vehicles, the follower 10 m/s faster with a 5 m gap and zero acceleration (law f = 0): the gap
     # closes
     # at 10 m/s, so it is <= 0 at t = 0.5 s (kinematics; step 5 at dt = 0.1).
@@ -263,8 +271,8 @@ def test_collision_detected_and_frozen():
     x0, v0 = initial_state([ring], ic)
     assert np.allclose(x0[0], [10.0, 0.0])
     res = simulate(ring, duration=2.0, initial=InitialCondition(speed=10.0, dip=10.0, dip_vehicle=0),
-                   record_every=0.1, check_dt=False)
-    assert res.collided[0]
+                   record_every=0.1, check_dt=False, engine=engine)
+    assert res.collided[0] and res.engine == engine
     assert res.collision_time[0] == pytest.approx(0.5)
     (c,) = res.collisions
     assert (c.follower, c.leader) == (1, 0)
@@ -360,13 +368,15 @@ def test_callable_schedule_and_domain_check():
 # -- streaming statistics ------------------------------------------------------------------------------------
 
 
-def test_streaming_ttc_counts_match_recorded_trajectories():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_streaming_ttc_counts_match_recorded_trajectories(engine):
     # Independent computation: TTC from the recorded gap and speed at every step (record_every = dt).
     from stabtools.sim.metrics import ttc
 
     ring = small_ring(attack="type1", attack_params={"delta": 0.1})
-    res = simulate(ring, duration=80, record_every=0.1, warmup=20.0, initial=InitialCondition(dip=3.0))
-    assert not res.collided[0]
+    res = simulate(ring, duration=80, record_every=0.1, warmup=20.0, initial=InitialCondition(dip=3.0),
+                   engine=engine)
+    assert not res.collided[0] and res.engine == engine
     v = res.speed[0]
     dv = np.roll(v, 1, axis=1) - v
     tt = ttc(res.gap[0], dv)[res.times >= 20.0 - 1e-9]
