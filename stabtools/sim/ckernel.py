@@ -40,7 +40,7 @@ import numpy as np
 from stabtools.sim.codegen import LawSource
 from stabtools.sim.kernel import KernelUnavailable, cache_dir, kernel_loop
 
-__all__ = ["CFLAGS", "c_available", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_loop"]
+__all__ = ["CFLAGS", "c_available", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_library", "c_loop"]
 
 _TEMPLATE_VERSION = "c1"
 #: Flags of every kernel compile (``-mprefer-vector-width=512`` was measured and not kept, see docs/bench.rst).
@@ -465,21 +465,29 @@ def _cpu_flags() -> str:
         return ""
 
 
-def _paths(laws: LawSource) -> tuple[str, object, object, tuple]:
-    """``(C text, .c path, .so path, compile command without the output)``, memoised per law text, compiler
-    and cache directory."""
+def _paths(text: str, prefix: str = "stk") -> tuple[object, object, tuple]:
+    """``(.c path, .so path, compile command without the output)`` of the C source ``text``, memoised per
+    source, compiler, flags and cache directory."""
     cc, version = c_compiler()
     root = cache_dir() / "kernels"
-    memo = (laws.prelude, laws.body, cc, str(root), CFLAGS)
+    memo = (text, prefix, cc, str(root), CFLAGS)
     hit = _PATHS.get(memo)
     if hit is None:
-        text = _c_text(laws)
         key = hashlib.sha256("\0".join([text, cc, version, *CFLAGS, _cpu_flags()]).encode()).hexdigest()[:24]
-        hit = _PATHS[memo] = (text, root / f"stk_{key}.c", root / f"stk_{key}.so", (cc, *CFLAGS))
+        hit = _PATHS[memo] = (root / f"{prefix}_{key}.c", root / f"{prefix}_{key}.so", (cc, *CFLAGS))
     return hit
 
 
 _PATHS: dict[tuple, tuple] = {}
+_TEXTS: dict[tuple, str] = {}
+
+
+def _kernel_text(laws: LawSource) -> str:
+    memo = (laws.lang, laws.prelude, laws.body)
+    hit = _TEXTS.get(memo)
+    if hit is None:
+        hit = _TEXTS[memo] = _c_text(laws)
+    return hit
 
 
 def c_kernel_is_compiled(laws: LawSource) -> bool:
@@ -500,7 +508,7 @@ def c_kernel_is_compiled(laws: LawSource) -> bool:
     KernelUnavailable
         If no C compiler is available.
     """
-    _, _, so, _ = _paths(laws)
+    _, so, _ = _paths(_kernel_text(laws))
     return str(so) in _LOADED or so.is_file()
 
 
@@ -585,6 +593,44 @@ def _wrap(fn):
     return run
 
 
+def c_library(text: str, prefix: str = "stk") -> ctypes.CDLL:
+    """The shared object of the C source ``text``, compiled with :data:`CFLAGS` (once: cached on disk as
+    ``<cache>/kernels/<prefix>_<hash>.so``) and loaded.
+
+    Parameters
+    ----------
+    text : str
+        C source.
+    prefix : str
+        File name prefix in the cache (``"stk"``: the kernels).
+
+    Returns
+    -------
+    ctypes.CDLL
+
+    Raises
+    ------
+    KernelUnavailable
+        If no C compiler is available, the compile fails (with the compiler's first error line) or the
+        shared object cannot be loaded.
+    """
+    src, so, cmd = _paths(text, prefix)
+    hit = _LIBS.get(str(so))
+    if hit is not None:
+        return hit
+    if not so.is_file():
+        _build(text, src, so, cmd)
+    try:
+        lib = ctypes.CDLL(str(so))
+    except OSError as exc:
+        raise KernelUnavailable(f"cannot load the C kernel {so.name}: {str(exc).splitlines()[0]}") from None
+    _LIBS[str(so)] = lib
+    return lib
+
+
+_LIBS: dict[str, ctypes.CDLL] = {}
+
+
 def c_kernel_for(laws: LawSource):
     """The C ``run`` function for the law structures ``laws`` (built once, cached on disk, loaded once).
 
@@ -601,23 +647,16 @@ def c_kernel_for(laws: LawSource):
     Raises
     ------
     KernelUnavailable
-        If no C compiler is available, the compile fails (with the compiler's first error line) or the
-        shared object cannot be loaded.
+        As :func:`c_library`.
     """
     if np.dtype(np.intp) != np.dtype(np.int64):  # pragma: no cover - 32-bit platforms
         raise KernelUnavailable("the C kernel needs 64-bit indices")
-    text, src, so, cmd = _paths(laws)
+    text = _kernel_text(laws)
+    _, so, _ = _paths(text)
     hit = _LOADED.get(str(so))
-    if hit is not None:
-        return hit
-    if not so.is_file():
-        _build(text, src, so, cmd)
-    try:
-        lib = ctypes.CDLL(str(so))
-    except OSError as exc:
-        raise KernelUnavailable(f"cannot load the C kernel {so.name}: {str(exc).splitlines()[0]}") from None
-    _LOADED[str(so)] = run = _wrap(lib.stk_run)
-    return run
+    if hit is None:
+        hit = _LOADED[str(so)] = _wrap(c_library(text).stk_run)
+    return hit
 
 
 def c_loop(laws: LawSource):
