@@ -35,6 +35,10 @@ so one compiled kernel serves every coefficient set; they agree with the numpy e
 through ``exp`` (VT-CPEM's regenerative efficiency; C library vs numpy), a relative difference of order
 1e-16 per step.
 
+The same template exists in C (:mod:`stabtools.sim.ckernel`, the preferred compiled engine: built in ~1.5 s
+instead of numba's 15–30 s, and no numba import); :func:`kernel_loop` marshals the engine's state for either
+kernel (the C one is called through a wrapper with this ``run``'s signature).
+
 May import: ``stabtools.core``, and of ``sim``: ``codegen``, ``energy_models``, ``engine``, ``schedules`` (not ``api``).
 numba is imported only when a kernel is built.
 """
