@@ -1,9 +1,10 @@
-"""Simulator benchmark: the compiled (numba) kernel against the numpy engine, measured in the same run.
+"""Simulator benchmark: the compiled kernels (C and numba) against the numpy engine, measured in the same run.
 
 See :func:`benchmark` for the figures.  :func:`python_loop` is the reference plain-Python loop of the tests
 (laws lambdified with ``math`` from the same sympy expressions); :func:`plain_loop` is the honest speed
-baseline (Python floats, IDM and OVRV arithmetic written out inline); :func:`yardstick` is a small
-hand-written numba ring kernel, a yardstick of what the hardware does with compiled code.
+baseline (Python floats, IDM and OVRV arithmetic written out inline); :func:`yardstick` and
+:func:`yardstick_c` are the same small hand-written ring loop compiled by numba and by the C compiler (the C
+kernel's compiler and flags), yardsticks of what the hardware does with compiled code.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from stabtools.linear.ring import Ring, mixed_ring
 from stabtools.models.laws import DV, S, V
 from stabtools.sim.api import InitialCondition, initial_state, simulate
 
-__all__ = ["benchmark", "python_loop", "plain_loop", "record_memory", "yardstick"]
+__all__ = ["benchmark", "python_loop", "plain_loop", "record_memory", "yardstick", "yardstick_c"]
 
 
 def _math_law(model):
@@ -98,8 +99,9 @@ _PAPER = (30.0, 1.5, 2.0, 1.4, 2.0, 0.05, 0.10, 21.51, 2.5)
 
 
 def _paper_ring_euler(X, V, acc, a, nb, m, length, lv, steps, dt, v_max):
-    """The hand-written ring loop of :func:`plain_loop` (Python floats) and :func:`yardstick` (numba): IDM,
-    OVRV where ``acc[i]`` (Table 1, :data:`_PAPER`), forward Euler with the speed clamp; ``a`` is scratch."""
+    """The hand-written ring loop of :func:`plain_loop` (Python floats) and :func:`yardstick` (numba; in C:
+    :data:`_YARD_C`): IDM, OVRV where ``acc[i]`` (Table 1, :data:`_PAPER`), forward Euler with the speed
+    clamp; ``a`` is scratch."""
     v0, T, s0, a_max, b_max, k1, k2, eta, tau = _PAPER
     sq = 2.0 * math.sqrt(a_max * b_max)
     for _ in range(steps):
@@ -155,6 +157,12 @@ def yardstick(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_ever
     from numba import njit  # noqa: PLC0415 - numba only for this figure
 
     yard = njit(cache=False, error_model="numpy", boundscheck=False)(_paper_ring_euler)
+    return _time_yardstick("sim.yardstick", yard, rings, n, length, acc_every, duration, dt, v_max)
+
+
+def _time_yardstick(name, yard, rings, n, length, acc_every, duration, dt, v_max) -> dict:
+    """Best of 3 (CPU and wall) of ``yard(X, V, acc, a, nb, m, length, lv, steps, dt, v_max)`` on the paper ring
+    (after a 2-step call that compiles or loads it)."""
     gap = (length - 5.0 * n) / n
     acc = np.array([i % acc_every == 0 for i in range(n)])
     steps = round(duration / dt)
@@ -171,7 +179,97 @@ def yardstick(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_ever
         _, w, c = _timed(lambda x=x, v=v: yard(x, v, acc, scratch, rings, n, length, 5.0, steps, dt, v_max))
         cpu, wall = min(cpu, c), min(wall, w)
     work = rings * n * steps
-    return {"sim.yardstick.cpu_vehicle_steps_per_s": work / cpu, "sim.yardstick.vehicle_steps_per_s": work / wall}
+    return {f"{name}.cpu_vehicle_steps_per_s": work / cpu, f"{name}.vehicle_steps_per_s": work / wall}
+
+
+#: :func:`_paper_ring_euler` in C, statement for statement (the C yardstick); the Table 1 values are arguments.
+_YARD_C = r"""
+#include <math.h>
+#include <stdint.h>
+void yard(double *X, double *V, const uint8_t *acc, double *a, int64_t nb, int64_t m, double length, double lv,
+          int64_t steps, double dt, double v_max, const double *par)
+{
+    const double v0 = par[0], T = par[1], s0 = par[2], a_max = par[3], b_max = par[4], k1 = par[5], k2 = par[6],
+                 eta = par[7], tau = par[8];
+    const double sq = 2.0 * sqrt(a_max * b_max);
+    for (int64_t step = 0; step < steps; step++) {
+        for (int64_t b = 0; b < nb; b++) {
+            const int64_t base = b * m;
+            for (int64_t i = 0; i < m; i++) {
+                const int64_t j = i > 0 ? i - 1 : m - 1;
+                const double s = X[base + j] - X[base + i] - lv + (i == 0 ? length : 0.0);
+                const double vi = V[base + i];
+                const double dv = V[base + j] - vi;
+                if (acc[i]) {
+                    a[i] = k1 * (s - eta - tau * vi) + k2 * dv;
+                } else {
+                    const double x = vi * T - vi * dv / sq;
+                    const double ss = s0 + (x > 0.0 ? x : 0.0);
+                    const double r = vi / v0;
+                    const double r2 = r * r;
+                    const double q = ss / s;
+                    a[i] = a_max * (1.0 - r2 * r2 - q * q);
+                }
+            }
+            for (int64_t i = 0; i < m; i++) {
+                const int64_t q = base + i;
+                X[q] += V[q] * dt;
+                const double w = V[q] + a[i] * dt;
+                V[q] = w < 0.0 ? 0.0 : (w > v_max ? v_max : w);
+            }
+        }
+    }
+}
+"""
+
+
+def yardstick_c(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_every: int = 5,
+                duration: float = 300.0, dt: float = 0.1, v_max: float = 30.0) -> dict:
+    """The :func:`yardstick` ring loop written in C (:data:`_YARD_C`), compiled like the C kernel.
+
+    Same compiler, flags and cache as :mod:`stabtools.sim.ckernel` (:func:`~stabtools.sim.ckernel.c_library`),
+    called through :mod:`ctypes`; same state, horizon and best-of-3 timing as :func:`yardstick`.
+
+    Parameters
+    ----------
+    rings, n : int
+        Rings and vehicles per ring.
+    length : float
+        Ring length [m].
+    acc_every : int
+        Every ``acc_every``-th vehicle is an ACC.
+    duration, dt : float
+        Horizon and time step [s].
+    v_max : float
+        Speed limit [m/s].
+
+    Returns
+    -------
+    dict
+        ``sim.yardstick_c.cpu_vehicle_steps_per_s`` and ``sim.yardstick_c.vehicle_steps_per_s`` (wall), best
+        of 3.
+
+    Raises
+    ------
+    stabtools.sim.kernel.KernelUnavailable
+        If no C compiler is available or the compile fails.
+    """
+    import ctypes
+
+    from stabtools.sim.ckernel import c_library
+
+    fn = c_library(_YARD_C, prefix="yard").yard
+    fn.restype = None
+    i64, dbl, ptr = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
+    fn.argtypes = [ptr, ptr, ptr, ptr, i64, i64, dbl, dbl, i64, dbl, dbl, ptr]
+    par = np.array(_PAPER)
+
+    def yard(X, V, acc, a, nb, m, length, lv, steps, dt, v_max):
+        acc8 = np.ascontiguousarray(acc, dtype=np.uint8)
+        fn(X.ctypes.data, V.ctypes.data, acc8.ctypes.data, a.ctypes.data, nb, m, length, lv, steps, dt, v_max,
+           par.ctypes.data)
+
+    return _time_yardstick("sim.yardstick_c", yard, rings, n, length, acc_every, duration, dt, v_max)
 
 
 def plain_loop(*, n: int = 40, length: float = 1400.0, acc_every: int = 5, duration: float = 60.0,
@@ -220,19 +318,31 @@ def _say(msg: str) -> None:
     print(f"[bench sim] {msg}", file=sys.stderr, flush=True)
 
 
-def _engines(out: dict, name: str, call) -> None:
-    """Time ``call(engine)`` on both engines; figures and the compiled/numpy ratios side by side."""
+def _compiled_engines() -> tuple[str, ...]:
+    """The compiled engines this machine runs (C needs a compiler, numba the package)."""
+    from stabtools.sim.ckernel import c_available
+    from stabtools.sim.kernel import numba_available
+
+    return tuple(e for e, ok in (("c", c_available()), ("numba", numba_available())) if ok)
+
+
+def _engines(out: dict, name: str, call, engines) -> None:
+    """Time ``call(engine)`` on each engine; figures and the ratios side by side: ``<name>.<compiled>_vs_numpy_*``
+    for each compiled engine and ``<name>.c_vs_numba_*`` (CPU and wall)."""
     rate = {}
-    for eng in ("numba", "numpy"):
+    for eng in engines:
         res, wall, cpu = _timed(lambda eng=eng: call(eng))
         rate[eng] = (res.vehicle_steps / cpu, res.vehicle_steps / wall)
         out[f"{name}.{eng}.cpu_vehicle_steps_per_s"] = rate[eng][0]
         out[f"{name}.{eng}.vehicle_steps_per_s"] = rate[eng][1]
         out[f"{name}.{eng}.cpu_s"] = cpu
         out[f"{name}.{eng}.wall_s"] = wall
-    out[f"{name}.numba_vs_numpy_cpu"] = rate["numba"][0] / rate["numpy"][0]
-    out[f"{name}.numba_vs_numpy_wall"] = rate["numba"][1] / rate["numpy"][1]
-    _say(f"{name}: numba {rate['numba'][0]:.3g} veh-steps/s CPU ({out[name + '.numba_vs_numpy_cpu']:.1f}x numpy)")
+    pairs = [(e, "numpy") for e in engines if e != "numpy"] + ([("c", "numba")] if {"c", "numba"} <= set(rate) else [])
+    for a, b in pairs:
+        out[f"{name}.{a}_vs_{b}_cpu"] = rate[a][0] / rate[b][0]
+        out[f"{name}.{a}_vs_{b}_wall"] = rate[a][1] / rate[b][1]
+    _say(f"{name}: " + ", ".join(f"{e} {rate[e][0]:.3g}" for e in engines) + " veh-steps/s CPU"
+         + "".join(f"; {a}/{b} {rate[a][0] / rate[b][0]:.2f}x" for a, b in pairs))
 
 
 _RECORD_CHILD = """
@@ -254,20 +364,21 @@ def hwm_mb():  # this process's own peak RSS (VmHWM restarts at exec; ru_maxrss 
     except OSError:
         pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-simulate(ring, duration=1.0, engine="numba")  # load the kernel (not part of the figure)
+simulate(ring, duration=1.0, engine="eager")  # build / load the kernel (not part of the figure)
 base = hwm_mb()
 with tempfile.TemporaryDirectory() as tmp:
     tracemalloc.start()
     t0 = time.perf_counter()
     res = simulate([ring] * batch, duration=duration, initial=ics, record_every=every, record_dtype="float32",
-                   record_to=tmp, engine="numba", limits=DEFAULT_LIMITS.replace(max_vehicle_steps=10**10))
+                   record_to=tmp, engine="eager", limits=DEFAULT_LIMITS.replace(max_vehicle_steps=10**10))
     wall = time.perf_counter() - t0
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     shape = list(res.speed.shape)
+    res_engine = res.engine
     del res
 print(json.dumps({"wall_s": wall, "traced_peak_mb": peak / 2**20, "shape": shape, "max_rss_mb": hwm_mb(),
-                  "rss_before_mb": base}))
+                  "rss_before_mb": base, "engine": res_engine}))
 """
 
 
@@ -290,7 +401,8 @@ def record_memory(*, batch: int = 1024, duration: float = 3000.0, every: float =
     -------
     dict
         ``sim.record.*``: peak RSS of the process (``VmHWM``; ``rss_before_run_mb`` once the kernel is loaded)
-        and traced peak [MB], wall [s], and the size the same samples take in memory [MB].
+        and traced peak [MB], wall [s], the size the same samples take in memory [MB] and the engine that ran
+        (``engine="eager"``: the C kernel where a compiler works).
     """
     import json
     import subprocess
@@ -303,22 +415,25 @@ def record_memory(*, batch: int = 1024, duration: float = 3000.0, every: float =
             "sim.record.wall_s": fig["wall_s"], "sim.record.peak_rss_mb": fig["max_rss_mb"],
             "sim.record.rss_before_run_mb": fig["rss_before_mb"], "sim.record.traced_peak_mb": fig["traced_peak_mb"],
             "sim.record.in_memory_float32_mb": 4 * samples * 4 / 2**20,
-            "sim.record.in_memory_float64_mb": 4 * samples * 8 / 2**20}
+            "sim.record.in_memory_float64_mb": 4 * samples * 8 / 2**20, "sim.record.engine": fig["engine"]}
 
 
 def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 30, fd_duration: float = 3000.0,
               record: bool = True) -> dict:
-    """Measure the simulator: compiled kernel vs numpy engine in the same run; returns a flat dict.
+    """Measure the simulator: the compiled kernels (C, numba) vs the numpy engine in the same run; a flat dict.
 
-    Every figure is one whole public :func:`simulate` call (setup, dt check, run, result), CPU and wall, on the
-    compiled kernel and on the numpy engine, with the ratio beside it (``<name>.numba_vs_numpy_cpu`` / ``_wall``):
+    Every figure is one whole public :func:`simulate` call (setup, dt check, run, result), CPU and wall, on each
+    engine this machine runs (``c`` with a C compiler, ``numba`` when installed, ``numpy``), with the ratios
+    beside it (``<name>.c_vs_numpy_cpu`` / ``_wall``, ``<name>.numba_vs_numpy_*``, ``<name>.c_vs_numba_*``):
 
     * ``sim.batch<B>``: ``B`` = 1, 256, 4096 attacked paper rings (40 vehicles, Type I δ = 0.06, per-ring gap
       noise seeds); ``sim.ring<m>``: one ring of ``m`` = 40, 400, 4000 vehicles (35 m per vehicle).
-    * ``sim.yardstick.*``: :func:`yardstick` (hand-written numba kernel, 256 paper rings, same horizon), with
-      ``sim.batch256.numba_vs_yardstick`` (CPU; the whole public call against the bare yardstick loop).
+    * ``sim.yardstick.*`` (:func:`yardstick`, numba) and ``sim.yardstick_c.*`` (:func:`yardstick_c`, the same
+      hand-written loop in C with the C kernel's flags), 256 paper rings, same horizon;
+      ``sim.yardstick_best.cpu_vehicle_steps_per_s`` is the faster of the two (the machine's limit for this
+      loop), and ``sim.batch256.<engine>_vs_yardstick`` (CPU) the whole public call against it.
     * ``sim.python_loop.vehicle_steps_per_s``: :func:`plain_loop`, the honest plain-Python float loop, with
-      ``sim.batch256.numba_vs_python`` and ``sim.ring40.numba_vs_python``.
+      ``sim.batch256.<engine>_vs_python`` and ``sim.ring40.<engine>_vs_python`` (wall).
     * ``sim.setup.ring4000_s`` / ``sim.setup.batch4096_s``: one-step runs (setup incl. the default dt check).
     * ``sim.record.*``: :func:`record_memory` (1024 rings × 3000 s recorded every 1 s, float32, streamed).
     * ``sim.fd_sweep_*``: a fundamental-diagram sweep (Type II pairs × ring lengths) on the default engine.
@@ -344,32 +459,44 @@ def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 3
     out: dict[str, float] = {}
     scale = 0.1 if quick else 1.0
     attacked = mixed_ring(attack="type1", attack_params={"delta": 0.06})
+    compiled = _compiled_engines()
+    engines = (*compiled, "numpy")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", StabilityWarning)
         _say("loading / compiling the kernels")
-        for eng in ("numba", "numpy"):
+        for eng in engines:
             simulate(attacked, duration=1.0, engine=eng)  # compile / load once (not the simulator's speed)
             simulate(mixed_ring(), duration=1.0, engine=eng)
         for batch, duration in ((1, 600.0), (256, 300.0), (4096, 30.0)):
             ics = [InitialCondition(gap_noise=0.5, seed=k) for k in range(batch)]
             _engines(out, f"sim.batch{batch}",
                      lambda eng, batch=batch, duration=duration, ics=ics: simulate(
-                         [attacked] * batch, duration=duration * scale, initial=ics, engine=eng))
+                         [attacked] * batch, duration=duration * scale, initial=ics, engine=eng), engines)
         for m, duration in ((40, 600.0), (400, 300.0), (4000, 60.0)):
             ring = mixed_ring(m, 35.0 * m)
             _engines(out, f"sim.ring{m}", lambda eng, ring=ring, duration=duration: simulate(
-                ring, duration=duration * scale, initial=InitialCondition(gap_noise=0.5), engine=eng))
-        _say("yardstick (hand-written numba ring kernel)")
-        out.update(yardstick(duration=300.0 * scale))
-        out["sim.batch256.numba_vs_yardstick"] = (out["sim.batch256.numba.cpu_vehicle_steps_per_s"]
-                                                  / out["sim.yardstick.cpu_vehicle_steps_per_s"])
-        _say(f"yardstick {out['sim.yardstick.cpu_vehicle_steps_per_s']:.3g} veh-steps/s CPU; the kernel "
-             f"(whole simulate call) is {out['sim.batch256.numba_vs_yardstick']:.2f}x it")
+                ring, duration=duration * scale, initial=InitialCondition(gap_noise=0.5), engine=eng), engines)
+        yards = []
+        if "numba" in compiled:
+            _say("yardstick (hand-written numba ring kernel)")
+            out.update(yardstick(duration=300.0 * scale))
+            yards.append(out["sim.yardstick.cpu_vehicle_steps_per_s"])
+        if "c" in compiled:
+            _say("yardstick (the same loop in C)")
+            out.update(yardstick_c(duration=300.0 * scale))
+            yards.append(out["sim.yardstick_c.cpu_vehicle_steps_per_s"])
+        if yards:
+            best = out["sim.yardstick_best.cpu_vehicle_steps_per_s"] = max(yards)
+            for eng in compiled:
+                out[f"sim.batch256.{eng}_vs_yardstick"] = out[f"sim.batch256.{eng}.cpu_vehicle_steps_per_s"] / best
+            _say(f"yardstick (faster of numba/C) {best:.3g} veh-steps/s CPU; the kernels (whole simulate call): "
+                 + ", ".join(f"{e} {out[f'sim.batch256.{e}_vs_yardstick']:.2f}x it" for e in compiled))
         _say("plain Python loop")
         py = plain_loop(n=40, duration=60.0 * scale)
         out["sim.python_loop.vehicle_steps_per_s"] = py
-        out["sim.batch256.numba_vs_python"] = out["sim.batch256.numba.vehicle_steps_per_s"] / py
-        out["sim.ring40.numba_vs_python"] = out["sim.ring40.numba.vehicle_steps_per_s"] / py
+        for eng in compiled:
+            out[f"sim.batch256.{eng}_vs_python"] = out[f"sim.batch256.{eng}.vehicle_steps_per_s"] / py
+            out[f"sim.ring40.{eng}_vs_python"] = out[f"sim.ring40.{eng}.vehicle_steps_per_s"] / py
         _say("setup")
         big = mixed_ring(4000, 35.0 * 4000)
         _, wall, cpu = _timed(lambda: simulate(big, duration=0.1))
