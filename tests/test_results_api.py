@@ -25,6 +25,15 @@ RESULT_TYPES = ("Linearization", "PeakGain", "RingAnalysis", "Region", "Lambda2G
                 "RingAttackSolution", "BoundaryTrace", "BudgetCurve", "SimulationResult", "Collision",
                 "GrowthValidation", "PaperSweepValidation")
 
+# The results _results() builds, by name: the tests are parametrized over these names at collection, and the
+# results themselves are built once, by the module fixture below, on the xdist worker that runs them (not at
+# import on every worker).  _results() checks that it builds exactly these.
+KEYS = ("Linearization", "Linearization (RDC fails)", "PeakGain", "PeakGain (unstable poles)", "PeakGain (platoon)",
+        "RingAnalysis", "Region (type1)", "Region (type2)", "Lambda2Grid (type1)", "Lambda2Grid (type2)",
+        "AttackSolution", "RingAttackSolution", "BoundaryTrace", "BudgetCurve", "SimulationResult (trajectories)",
+        "SimulationResult (statistics only)", "SimulationResult (collision)", "Collision", "GrowthValidation",
+        "PaperSweepValidation")
+
 
 def _collision_run():
     # Two vehicles with zero acceleration (law f = 0), the follower 10 m/s faster over a 5 m gap: the gap closes at
@@ -75,43 +84,46 @@ def _results():
                                 duration=300.0)
     out["GrowthValidation"] = growth
     out["PaperSweepValidation"] = st.PaperSweepValidation(growth, growth, None, (0.0,), ((0.0, 0.0),), growth)
+    assert tuple(out) == KEYS, "KEYS must list the results _results() builds, in order"
     return out
 
 
-RESULTS = _results()
+@pytest.fixture(scope="module")
+def results():
+    return _results()
 
 
-def test_result_types_are_exported():
+def test_result_types_are_exported(results):
     for name in RESULT_TYPES:
         assert name in st.__all__, name
         assert isinstance(getattr(st, name), type)
-    assert {type(r).__name__ for r in RESULTS.values()} == set(RESULT_TYPES)
+    assert {type(r).__name__ for r in results.values()} == set(RESULT_TYPES)
 
 
-@pytest.mark.parametrize("key", sorted(RESULTS))
-def test_to_dict_is_strict_json(key):
-    d = RESULTS[key].to_dict()
+@pytest.mark.parametrize("key", sorted(KEYS))
+def test_to_dict_is_strict_json(key, results):
+    d = results[key].to_dict()
     assert isinstance(d, dict) and d
     json.loads(json.dumps(d, allow_nan=False))
 
 
-def test_unstable_peak_gain_is_null_not_infinity():
-    d = RESULTS["PeakGain (unstable poles)"].to_dict()
+def test_unstable_peak_gain_is_null_not_infinity(results):
+    d = results["PeakGain (unstable poles)"].to_dict()
     assert d["hinf_norm"] is None and d["stable_poles"] is False
 
 
-def test_legacy_serialisers_still_work():
-    region = RESULTS["Region (type1)"]
+def test_legacy_serialisers_still_work(results):
+    region = results["Region (type1)"]
     assert region.to_json() == region.to_dict()
-    sol = RESULTS["AttackSolution"]
+    sol = results["AttackSolution"]
     assert json.loads(sol.to_json()) == sol.to_dict()
-    ring = RESULTS["RingAnalysis"]
+    ring = results["RingAnalysis"]
     assert all(ring.to_dict()[k] == v for k, v in ring.summary().items())
 
 
-@pytest.mark.parametrize("key", sorted(RESULTS))
-def test_repr_html_is_a_table(key):
-    text = RESULTS[key]._repr_html_()
+@pytest.mark.parametrize("key", sorted(KEYS))
+def test_repr_html_is_a_table(key, results):
+    text = results[key]._repr_html_()
     assert isinstance(text, str) and "<table" in text and "</table>" in text
     assert "<script" not in text
 
@@ -127,28 +139,28 @@ def _drawn(ax):
     return len(ax.lines) + len(ax.collections) + len(ax.patches) + len(ax.images)
 
 
-PLOTTABLE = sorted(k for k in RESULTS if k not in ("PeakGain (unstable poles)",))
+PLOTTABLE = sorted(k for k in KEYS if k not in ("PeakGain (unstable poles)",))
 
 
 @pytest.mark.parametrize("key", PLOTTABLE)
-def test_plot_returns_axes_with_artists(key):
-    ax = RESULTS[key].plot()
+def test_plot_returns_axes_with_artists(key, results):
+    ax = results[key].plot()
     assert isinstance(ax, Axes)
     assert _drawn(ax) > 0
 
 
 @pytest.mark.parametrize("key", PLOTTABLE)
-def test_plot_draws_on_the_given_axes(key):
+def test_plot_draws_on_the_given_axes(key, results):
     fig = Figure()
     ax = fig.add_subplot()
-    assert RESULTS[key].plot(ax=ax) is ax
+    assert results[key].plot(ax=ax) is ax
     assert _drawn(ax) > 0
 
 
-def test_linearization_plot_is_the_python_control_response():
+def test_linearization_plot_is_the_python_control_response(results):
     import control as ct
 
-    lin = RESULTS["Linearization"]
+    lin = results["Linearization"]
     w = np.geomspace(1e-3, 3.0, 50)
     ax = lin.plot(frequency=w)
     x, y = ax.lines[0].get_data()
@@ -159,9 +171,9 @@ def test_linearization_plot_is_the_python_control_response():
     assert marker[0][0] == pytest.approx(peak.frequency) and marker[1][0] == pytest.approx(peak.linf_norm)
 
 
-def test_attack_solution_marks_its_point_on_a_region():
-    sol = RESULTS["AttackSolution"]
-    region = RESULTS["Region (type1)"]
+def test_attack_solution_marks_its_point_on_a_region(results):
+    sol = results["AttackSolution"]
+    region = results["Region (type1)"]
     ax = sol.plot(region=region)
     xs = [x for line in ax.lines for x in np.atleast_1d(line.get_xdata())]
     assert any(x == pytest.approx(sol.delta["delta"]) for x in xs)
@@ -181,42 +193,42 @@ def test_py_typed_ships():
 # -- simulations ---------------------------------------------------------------------------------------------
 
 
-def test_collision_to_dict_is_the_kinematic_crash():
+def test_collision_to_dict_is_the_kinematic_crash(results):
     # Kinematics (see _collision_run): the 5 m gap closes at 10 m/s, first <= 0 at t = 0.5 s, vehicle 1 into 0.
-    d = RESULTS["Collision"].to_dict()
+    d = results["Collision"].to_dict()
     assert (d["scenario"], d["follower"], d["leader"]) == (0, 1, 0)
     assert d["time"] == pytest.approx(0.5) and d["gap"] <= 0
 
 
-def test_simulation_to_dict_says_why_a_value_is_null():
-    crash = RESULTS["SimulationResult (collision)"].to_dict()["scenarios"][0]
+def test_simulation_to_dict_says_why_a_value_is_null(results):
+    crash = results["SimulationResult (collision)"].to_dict()["scenarios"][0]
     assert crash["collided"] is True and crash["collision_time"] == pytest.approx(0.5)
     assert "collision_time_reason" not in crash
-    calm = RESULTS["SimulationResult (trajectories)"].to_dict()["scenarios"][0]
+    calm = results["SimulationResult (trajectories)"].to_dict()["scenarios"][0]
     assert calm["collision_time"] is None and calm["collision_time_reason"] == "no collision"
     # the plain ring has no attacked vehicle, hence no follower of one: undefined, with its reason
     assert calm["risk_ratio_followers_percent_reason"]
     assert calm["classes"] == {"HDV": 8, "ACC": 2}  # mixed_ring(10, acc_every=5): vehicles 4 and 9 are ACCs
 
 
-def test_simulation_to_dict_summarises_arrays_unless_asked():
-    res = RESULTS["SimulationResult (trajectories)"]
+def test_simulation_to_dict_summarises_arrays_unless_asked(results):
+    res = results["SimulationResult (trajectories)"]
     small = res.to_dict()
     assert "arrays" not in small
     assert small["shapes"]["speed"] == list(res.speed.shape)
     assert small["shapes"]["acceleration"] == [1, res.times.size, 10]
-    stats_only = RESULTS["SimulationResult (statistics only)"].to_dict()
+    stats_only = results["SimulationResult (statistics only)"].to_dict()
     assert stats_only["shapes"]["position"] is None and len(stats_only["scenarios"]) == 2
     full = res.to_dict(arrays=True)
     json.loads(json.dumps(full, allow_nan=False))
     np.testing.assert_array_equal(np.array(full["arrays"]["speed"]), res.speed)
     np.testing.assert_array_equal(np.array(full["arrays"]["times"]), res.times)
     assert full["arrays"]["labels"] == [list(res.rings[0].labels)]
-    assert "times" not in RESULTS["SimulationResult (statistics only)"].to_dict(arrays=True)["arrays"]
+    assert "times" not in results["SimulationResult (statistics only)"].to_dict(arrays=True)["arrays"]
 
 
-def test_simulation_plot_views():
-    res = RESULTS["SimulationResult (trajectories)"]
+def test_simulation_plot_views(results):
+    res = results["SimulationResult (trajectories)"]
     ax = res.plot()  # trajectories recorded: the speed-coloured space-time image
     assert ax.get_ylabel() == "position on the ring [m]" and ax.get_ylim() == (0.0, 400.0)
     assert len(ax.images) == 1
@@ -224,7 +236,7 @@ def test_simulation_plot_views():
     assert len(ax.images) == 0 and sum(len(line.get_xdata()) > 1 for line in ax.lines) == 10
     ax = res.plot(view="speed-std")
     np.testing.assert_array_equal(ax.lines[0].get_ydata(), res.stats.speed_std[0])
-    only = RESULTS["SimulationResult (statistics only)"]
+    only = results["SimulationResult (statistics only)"]
     ax = only.plot(scenario=1)  # no trajectories: "auto" draws the speed std of the chosen scenario
     np.testing.assert_array_equal(ax.lines[0].get_ydata(), only.stats.speed_std[1])
     with pytest.raises(st.ParameterError, match="'view'"):
@@ -235,9 +247,9 @@ def test_simulation_plot_views():
         only.plot(scenario=2)
 
 
-def test_collision_plot_marks_the_crash():
-    crash = RESULTS["SimulationResult (collision)"]
-    col = RESULTS["Collision"]
+def test_collision_plot_marks_the_crash(results):
+    crash = results["SimulationResult (collision)"]
+    col = results["Collision"]
     ax = col.plot()
     assert ax.lines[0].get_xdata()[0] == pytest.approx(0.5) and ax.lines[0].get_ydata()[0] == 1
     ax = col.plot(result=crash)  # the run's space-time diagram with the black cross at the crash time
