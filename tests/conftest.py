@@ -104,7 +104,13 @@ def session_once(tmp_path_factory, name: str, build):
 
 @pytest.fixture(scope="session")
 def reduced_report(tmp_path_factory):
-    """The default (paper) report at ``size="reduced"``, its units run on 2 processes; tests only read it."""
+    """The default (paper) report at ``size="reduced"``, built in this process (``jobs=1``); tests only read it.
+
+    One process: a worker process for the build would pay its own imports and caches (~8 CPU-s) while the
+    other xdist worker already keeps the second core busy.  The multi-process build is checked against the
+    serial one by tests/test_report_build.py (``jobs`` 1, 2 and 3 on a small spec; the reduced paper report
+    at ``jobs=2`` in the slow suite).
+    """
     from stabtools.report.build import build_report
 
-    return session_once(tmp_path_factory, "reduced-report", lambda: build_report(size="reduced", jobs=2))
+    return session_once(tmp_path_factory, "reduced-report", lambda: build_report(size="reduced", jobs=1))

@@ -10,7 +10,6 @@ import json
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from stabtools.core.errors import ParameterError
 from stabtools.linear.ring import analyze_ring
@@ -28,6 +27,8 @@ SMALL = {"n_vehicles": 10, "length": 350.0}  # (350 − 10·5)/10 = 30 m gaps, a
     ([0.3, 0.1, 0.7, 0.7, 0.2, 0.9], [1.0, 2.0, 2.0, 0.5, 0.1, 3.0]),
 ])
 def test_kendall_tau_matches_scipy(a, b):
+    from scipy import stats  # here, not at collection: scipy.stats costs ~1.5 s to import
+
     got = C.kendall_tau(a, b)
     ref = stats.kendalltau(a, b, variant="b")
     assert got.tau == pytest.approx(ref.statistic, abs=1e-12)

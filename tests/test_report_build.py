@@ -21,7 +21,7 @@ COMMITTED = ROOT / "reports" / "paper" / "summary.json"
 
 @pytest.fixture(scope="module")
 def reduced(reduced_report):
-    # build_report(size="reduced", jobs=2), built once per test session and shared by the xdist workers
+    # build_report(size="reduced", jobs=1), built once per test session and shared by the xdist workers
     # (tests/conftest.py); the tests here only read it
     return reduced_report
 
@@ -62,7 +62,7 @@ def test_wall_clock_values_go_to_timings_json_not_summary(reduced, tmp_path):
     assert any(k.endswith(".solve_time") for k in reduced.timings["solve_time_s"])
     out = write_report(reduced, tmp_path / "rep", formats=("md",))
     timings = json.loads((out / "timings.json").read_text())
-    assert set(timings) == {"analyses_s", "analyses_cpu_s", "solve_time_s", "jobs"} and timings["jobs"] == 2
+    assert set(timings) == {"analyses_s", "analyses_cpu_s", "solve_time_s", "jobs"} and timings["jobs"] == 1
     assert set(timings["analyses_cpu_s"]) == set(timings["analyses_s"]) - {"total"}
 
 
@@ -76,8 +76,8 @@ def test_pop_wall_clock_moves_nested_values_by_path():
 
 @pytest.mark.slow
 def test_same_spec_gives_byte_identical_summary_json(reduced, tmp_path):
-    # also across worker counts: the fixture ran its units on 2 processes, this build in one
-    again = build_report(size="reduced", jobs=1)
+    # also across worker counts: the fixture ran its units in one process, this build on 2
+    again = build_report(size="reduced", jobs=2)
     a = write_report(reduced, tmp_path / "a", formats=("md",))
     b = write_report(again, tmp_path / "b", formats=("md",))
     assert (a / "summary.json").read_bytes() == (b / "summary.json").read_bytes()
