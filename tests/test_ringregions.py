@@ -57,7 +57,12 @@ def test_scan_records_gains_without_equilibrium():
     def factory(gains):
         return mixed_ring(20, 700.0, acc_every=2, acc=acc, attack="type1", attack_params=gains)
 
-    scan = ring_attack_scan(factory, "delta", np.linspace(-0.02, 0.2, 12))
+    # Four gains suffice for the claim (each costs a ring equilibrium of a numerically solved law): the
+    # attacked ACC's equilibrium gap is s0 + h v - e artanh(delta v / (k1 e)) (v < k1 e / delta), so at
+    # delta = 0.06 and 0.10 the ring's free 600 m can no longer be filled (the gaps total at most ~260 m at
+    # 0.06), at -0.02 and -0.01 they can.  (Both of those lie below the unattacked growth rate: no interval
+    # end between them to refine.)
+    scan = ring_attack_scan(factory, "delta", [-0.02, -0.01, 0.06, 0.10])
     assert scan.no_equilibrium and min(scan.no_equilibrium) > 0
     missing = np.isin(scan.values, scan.no_equilibrium)
     assert np.all(np.isnan(scan.max_real_eig[missing])) and np.all(np.isfinite(scan.max_real_eig[~missing]))
