@@ -99,7 +99,9 @@ _CHILD = textwrap.dedent(
         time.sleep(0.05)
         return real(self)
     blocks.Table.formatted = slow
-    tables = tuple(Table(f"t{k}", ("i", "x"), [(i, i / 7) for i in range(200)]) for k in range(400))
+    # 100 tables: their CSVs and summary.json are written first (~0.6 CPU-s), then rendering sleeps 5 s in all
+    # before report.md, the window in which the parent (polling every 20 ms) kills this process
+    tables = tuple(Table(f"t{k}", ("i", "x"), [(i, i / 7) for i in range(200)]) for k in range(100))
     write_report(Report("killed", (Section("s", (Text("big"),) + tables),)), sys.argv[1])
     """
 )
