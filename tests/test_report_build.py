@@ -206,10 +206,11 @@ def _jsonable(obj):
 
 
 def test_cli_report_and_bad_spec_keeps_previous_output(tmp_path, capsys):
-    # the CLI path on the TINY spec below (the default spec's build is checked through `reduced`)
+    # the CLI path on the TINY spec below (the default spec's build is checked through `reduced`), in this
+    # process (--jobs 1: the multi-process build is test_units_split_per_attack_and_merge_identically_for_any_jobs's)
     out, spec = tmp_path / "rep", tmp_path / "tiny.toml"
     spec.write_text(TINY)
-    assert main(["report", str(spec), "--out", str(out), "--format", "md", "--quiet"]) == 0
+    assert main(["report", str(spec), "--out", str(out), "--format", "md", "--quiet", "--jobs", "1"]) == 0
     assert (out / "report.md").exists() and not (out / "report.html").exists()
     before = (out / "summary.json").read_bytes()
     bad = tmp_path / "bad.toml"
