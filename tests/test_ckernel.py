@@ -316,3 +316,32 @@ def test_kernel_argument_checks():
     assert _array("rec_x", rec, "rec") == rec.ctypes.data
     with pytest.raises(TypeError, match="'rec_x' must have dtype rec"):
         _array("rec_x", np.zeros(2, np.int64), "rec")
+
+
+@pytest.mark.parametrize("case", range(8))
+def test_random_settings_bit_identical(case):
+    # Randomised settings (fixed seeds) on the exact laws of exact_batch at other ring sizes (odd sizes, below
+    # and above numpy's 8-wide and 128-block pairwise sums, two vehicles per ring), steps, schemes, clamps,
+    # periods, thresholds and windows: the C kernel must equal the numpy engine bit for bit every time.
+    rng = np.random.default_rng(1000 + case)
+    m = int(rng.choice([2, 3, 7, 8, 9, 17, 40, 129]))
+    rings = [mixed_ring(m, float(rng.uniform(12.0, 60.0)) * m, **kw) for kw in (
+        dict(attack="type1", attack_params={"delta": float(rng.uniform(-0.1, 0.3))}),
+        dict(attack="type2", attack_params={"delta1": float(rng.uniform(-0.3, 0.5)),
+                                            "delta2": float(rng.uniform(-0.5, 0.5))}),
+        dict(attack="combined", attack_params={"delta": 0.02, "delta1": 0.1, "delta2": 0.1}),
+        dict(acc=LINEAR_ACC, acc_every=2), dict(acc_every=0, hdv=idm()))]
+    dt = float(rng.choice([0.05, 0.1, 0.25]))
+    duration = dt * int(rng.integers(50, 400))
+    thr = np.sort(rng.choice(np.arange(1, 40) / 4.0, size=int(rng.integers(1, 7)), replace=False))
+    kw = dict(duration=duration, dt=dt, scheme=str(rng.choice(["euler", "ballistic"])),
+              v_max=float(rng.uniform(12.0, 35.0)), check_dt=False, ttc_thresholds=tuple(thr.tolist()),
+              accel_bounds=(None if rng.random() < 0.4
+                            else (-float(rng.uniform(1.0, 6.0)), float(rng.uniform(0.5, 3.0)))),
+              record_every=None if rng.random() < 0.3 else dt * int(rng.integers(1, 30)),
+              stats_every=None if rng.random() < 0.2 else dt * int(rng.integers(1, 30)),
+              warmup=float(rng.uniform(0.0, duration / 2)),
+              initial=InitialCondition(speed=float(rng.uniform(5.0, 12.0)), gap_noise=float(rng.uniform(0.0, 1.0)),
+                                       dip=float(rng.uniform(0.0, 4.0)), seed=case))
+    ref = simulate(rings, engine="numpy", **kw)
+    assert_same(ref, simulate(rings, engine="c", **kw))
