@@ -80,3 +80,29 @@ def test_type1_plot_legend_sits_below_the_panel():
     (legend,) = fig.legends
     assert [t.get_text() for t in legend.get_texts()] == [r"$\tilde\lambda_2(\delta)$", r"$\tilde\lambda_2=0$"]
     assert legend.get_window_extent().y1 <= fig.axes[0].get_window_extent().y0
+
+
+
+@pytest.mark.parametrize("which", ["type1", "type1-two-panels", "type2", "type2-no-points", "heatmap"])
+def test_fixed_layout_keeps_every_text_inside_the_figure_and_apart(grid, which):
+    # The figures are laid out at fixed margins (no constrained layout) and the report saves them without
+    # bbox_inches="tight" (one draw): so every text must lie inside the figure, and no two texts of different
+    # axes (titles, tick and axis labels, colour-bar labels, the legend) may overlap.  The Type I curve runs
+    # over the wide range [-4, 5] (tick labels with a minus sign) as well as the report's [-0.5, 1].
+    from stabtools.plotting.regions import lambda2_type1_plot
+    from stabtools.regions.sets import region
+
+    acc = ovrv()
+    wide = attacked_lambda2_grid(acc, "type1", SPEED, delta=np.linspace(-4.0, 5.0, 301))
+    narrow = attacked_lambda2_grid(acc, "type1", SPEED, delta=np.linspace(-0.5, 1.0, 201))
+    fig = {
+        "type1": lambda: lambda2_type1_plot([narrow], [region(acc, "type1", SPEED, (-0.5, 1.0))]),
+        "type1-two-panels": lambda: lambda2_type1_plot([narrow, wide]),
+        "type2": lambda: type2_heatmap_plot(grid, points={"worst": CORNER, "stealthiest": (0.0, 0.0)}),
+        "type2-no-points": lambda: type2_heatmap_plot(grid),
+        "heatmap": lambda: lambda2_heatmap_plot(grid, points={"worst": CORNER}),
+    }[which]()
+    assert fig.get_layout_engine() is None
+    from test_plotting_simulation import assert_texts_inside_and_apart  # pixel boxes after an Agg draw
+
+    assert_texts_inside_and_apart(fig, at_least=10)

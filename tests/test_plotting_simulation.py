@@ -140,6 +140,21 @@ def _drawn_texts(fig):
     return [(t, t.get_window_extent(renderer)) for t in drawn.values()]
 
 
+def assert_texts_inside_and_apart(fig, *, at_least: int) -> None:
+    """Every text an Agg draw of ``fig`` renders (more than ``at_least``) lies inside the figure, and no two
+    texts of different axes (or of the figure itself) overlap: pixel boxes after the draw."""
+    texts = _drawn_texts(fig)
+    page = fig.bbox
+    assert len(texts) > at_least
+    for text, box in texts:
+        assert page.x0 <= box.x0 and box.x1 <= page.x1 and page.y0 <= box.y0 and box.y1 <= page.y1, \
+            text.get_text()
+    for i, (ta, a) in enumerate(texts):
+        for tb, b in texts[i + 1:]:
+            if ta.axes is not tb.axes or ta.axes is None:
+                assert not _boxes_overlap(a, b), (ta.get_text(), tb.get_text())
+
+
 @pytest.mark.parametrize("lengths", [(600.0,) * 7, (600.0, 800.0) * 3 + (700.0,)])
 def test_grid_fixed_layout_keeps_every_label_inside_the_figure_and_apart(lengths):
     # The report saves the space-time grid without bbox_inches="tight" (one draw instead of two): so every
@@ -149,16 +164,7 @@ def test_grid_fixed_layout_keeps_every_label_inside_the_figure_and_apart(lengths
     res = simulate([mixed_ring(20, L, acc_every=5, attack="type1", attack_params={"delta": 0.05})
                     for L in lengths], duration=20.0, record_every=1.0)
     fig = space_time_grid_plot(res, [f"δ = {k:+.2f}, L = {L:g} m" for k, L in enumerate(lengths)], title="t")
-    texts = _drawn_texts(fig)
-    page = fig.bbox
-    assert len(texts) > 20
-    for text, box in texts:
-        assert page.x0 <= box.x0 and box.x1 <= page.x1 and page.y0 <= box.y0 and box.y1 <= page.y1, \
-            text.get_text()
-    for i, (ta, a) in enumerate(texts):
-        for tb, b in texts[i + 1:]:
-            if ta.axes is not tb.axes or ta.axes is None:
-                assert not _boxes_overlap(a, b), (ta.get_text(), tb.get_text())
+    assert_texts_inside_and_apart(fig, at_least=20)
     panels = [a for a in fig.axes if a.images]
     assert len(panels) == len(lengths)
     assert [p.get_ylim()[1] for p in panels] == list(lengths)

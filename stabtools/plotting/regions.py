@@ -8,6 +8,7 @@ save them with ``fig.savefig(path)``; they display in Jupyter as returned values
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -25,15 +26,61 @@ def _as_list(x):
     return list(x) if isinstance(x, list | tuple) else [x]
 
 
-def _axes(ax, n, figsize, layout=None):
+def _axes(ax, n, figsize):
     if ax is None:
-        fig = Figure(figsize=figsize, layout=layout)
+        fig = Figure(figsize=figsize)
         axes = fig.subplots(1, n, squeeze=False)
         return fig, list(axes[0])
+    return _callers_axes(ax, n)
+
+
+def _callers_axes(ax, n):
     axes = _as_list(ax) if not hasattr(ax, "plot") else [ax]
     if len(axes) != n:
         raise ValueError(f"ax must hold {n} Axes for {n} panel(s); got {len(axes)}")
     return axes[0].figure, axes
+
+
+#: Fixed margins of the figures :func:`_panels` lays out [in]: left of each panel (its y tick labels and
+#: label), right of the last one, below (x tick labels and label), above (the title), the legend row added
+#: below when there is a legend, and each panel's colour bar (gap, width, then its tick labels and label).
+#: Chosen from matplotlib's constrained layout of the same figures (0.59-0.77 in left, 0.25-0.32 in top,
+#: 0.77-0.80 in below with a legend, colour bar 0.18 in wide at 0.18 in), with room for longer tick labels.
+_MARGINS = {"left": 0.8, "right": 0.2, "bottom": 0.55, "top": 0.35, "legend": 0.28,
+            "cbar_pad": 0.18, "cbar_width": 0.18, "cbar_labels": 0.8}
+
+#: The figures laid out by :func:`_panels`: their legends go in the reserved row below the panels.
+_FIXED: weakref.WeakSet = weakref.WeakSet()
+
+
+def _panels(ax, n, figsize, *, colorbars: bool = False, legend: bool = False):
+    """``n`` side-by-side panels on a new figure at the fixed :data:`_MARGINS` (and, with ``colorbars``, a
+    colour-bar axes right of each), or the caller's ``ax``.
+
+    A fixed layout draws the figure once when it is saved without ``bbox_inches="tight"``, and every label
+    still lies inside it (tests/test_plotting_regions.py); matplotlib's constrained layout measured every tick
+    label on every draw (most of a report figure's cost).  Returns ``(fig, axes, colour-bar axes or None)``.
+    """
+    if ax is not None:
+        fig, axes = _callers_axes(ax, n)
+        return fig, axes, None
+    m = _MARGINS
+    width, height = figsize
+    fig = Figure(figsize=figsize)
+    _FIXED.add(fig)
+    cbar = m["cbar_pad"] + m["cbar_width"] + m["cbar_labels"] if colorbars else 0.0
+    cell = (width - (0.0 if colorbars else m["right"])) / n
+    panel_w = cell - m["left"] - cbar
+    bottom = m["bottom"] + (m["legend"] if legend else 0.0)
+    panel_h = height - bottom - m["top"]
+    axes, caxes = [], []
+    for i in range(n):
+        x0 = i * cell + m["left"]
+        axes.append(fig.add_axes((x0 / width, bottom / height, panel_w / width, panel_h / height)))
+        if colorbars:
+            xc = x0 + panel_w + m["cbar_pad"]
+            caxes.append(fig.add_axes((xc / width, bottom / height, m["cbar_width"] / width, panel_h / height)))
+    return fig, axes, caxes if colorbars else None
 
 
 def lambda2_type1_plot(curves, regions=None, *, ax=None, ylim=None, clip: float | None = 5.0) -> Figure:
@@ -60,7 +107,7 @@ def lambda2_type1_plot(curves, regions=None, *, ax=None, ylim=None, clip: float 
     regions = _as_list(regions)
     if regions and len(regions) != len(curves):
         raise ValueError(f"regions must match curves: {len(regions)} regions for {len(curves)} curves")
-    fig, axes = _axes(ax, len(curves), (5.0 * len(curves), 3.8), layout="constrained")
+    fig, axes, _ = _panels(ax, len(curves), (5.0 * len(curves), 3.8), legend=True)
     for i, (a, c) in enumerate(zip(axes, curves, strict=True)):
         d = np.asarray(c.deltas["delta"]).ravel()
         lam = np.asarray(c.lambda2, dtype=float).ravel()
@@ -126,12 +173,12 @@ def type2_heatmap_plot(
     d1, d2 = np.broadcast_arrays(np.asarray(grid.deltas["delta1"]), np.asarray(grid.deltas["delta2"]))
     panels = [(np.asarray(grid.lambda2, dtype=float), r"$\hat\lambda_2$"),
               (np.asarray(grid.degradation if second is None else second, dtype=float), second_label)]
-    fig, axes = _axes(ax, 2, (11.0, 4.6), layout="constrained")
-    for a, (z, label) in zip(axes, panels, strict=True):
+    fig, axes, caxes = _panels(ax, 2, (11.0, 4.6), colorbars=True, legend=bool(points))
+    for k, (a, (z, label)) in enumerate(zip(axes, panels, strict=True)):
         finite = z[np.isfinite(z)]
         lim = float(np.max(np.abs(finite))) if finite.size else 1.0
         mesh = a.pcolormesh(d1, d2, z, cmap=cmap, vmin=-lim, vmax=lim, shading="nearest")
-        fig.colorbar(mesh, ax=a, label=label)
+        _colorbar(fig, mesh, a, caxes[k] if caxes else None, label)
         _draw_boundaries(a, regions)
         _mark_points(a, points, legend=False)
         a.set_xlabel(r"$\delta_1$ [-]")
@@ -167,18 +214,26 @@ def lambda2_heatmap_plot(grid, regions=None, *, points: Mapping[str, Sequence[fl
     if len(names) != 2:
         raise ValueError(f"a heat map needs two attack gains; this grid has {len(names)}: {', '.join(names)}")
     d1, d2 = np.broadcast_arrays(np.asarray(grid.deltas[names[0]]), np.asarray(grid.deltas[names[1]]))
-    fig, (a,) = _axes(ax, 1, (5.6, 4.6), layout="constrained")
+    fig, (a,), caxes = _panels(ax, 1, (5.6, 4.6), colorbars=True, legend=bool(points))
     z = np.asarray(grid.lambda2, dtype=float)
     finite = z[np.isfinite(z)]
     lim = float(np.max(np.abs(finite))) if finite.size else 1.0
     mesh = a.pcolormesh(d1, d2, z, cmap=cmap, vmin=-lim, vmax=lim, shading="nearest")
-    fig.colorbar(mesh, ax=a, label=r"$\hat\lambda_2$")
+    _colorbar(fig, mesh, a, caxes[0] if caxes else None, r"$\hat\lambda_2$")
     _draw_boundaries(a, regions)
     _mark_points(a, points)
     a.set_xlabel(r"$\delta_1$ [-]")
     a.set_ylabel(r"$\delta_2$ [-]")
     a.set_title(f"{grid.model}, v = {grid.speed:g} m/s")
     return fig
+
+
+def _colorbar(fig, mesh, a, cax, label: str) -> None:
+    """The colour bar of ``a``'s mesh: in the fixed layout's ``cax``, else taken from the caller's axes."""
+    if cax is not None:
+        fig.colorbar(mesh, cax=cax, label=label)
+    else:
+        fig.colorbar(mesh, ax=a, label=label)
 
 
 def _draw_boundaries(a, regions):
@@ -206,7 +261,8 @@ def _pad_to_points(a, points, margin: float = POINT_MARGIN):
 
 def _legend_outside(fig, a, ncol: int):
     """The labelled artists of ``a`` (an Axes or a list of them, each label once) in a legend outside the data
-    area: below the figure's axes under a constrained layout, else below the (first) caller's axes."""
+    area: in the legend row of a figure :func:`_panels` laid out (or below the axes of a constrained layout),
+    else below the (first) caller's axes."""
     seen = {}
     for ax in _as_list(a) if not hasattr(a, "plot") else [a]:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
@@ -215,7 +271,10 @@ def _legend_outside(fig, a, ncol: int):
     if not handles:
         return
     a = a if hasattr(a, "plot") else _as_list(a)[0]
-    if fig.get_layout_engine() is not None:
+    if fig in _FIXED:
+        fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncol=ncol, fontsize=8,
+                   frameon=False, borderaxespad=0.2)
+    elif fig.get_layout_engine() is not None:
         fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=8, frameon=False)
     else:
         a.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=ncol, fontsize=8,

@@ -178,7 +178,8 @@ def _section_regions(ctx: ReportContext) -> Section:
             grid = attacked_lambda2_grid(acc, "type1", speed, delta=np.linspace(lo, hi, max(cfg.n_grid, 201)))
             fig = lambda2_type1_plot([grid], regs[:1])
             blocks.append(_fig(fig, f"regions-{name}", f"λ2 of the Type I attacked ACC over δ ∈ [{lo:g}, {hi:g}] "
-                                                         "(Fig. 3 equivalent; zeros in red, RDC break dashed)."))
+                                                         "(Fig. 3 equivalent; zeros in red, RDC break dashed).",
+                               tight=False))  # a fixed layout: drawn once
             rows = [(r.kind, _type1_intervals_text(acc, speed, r, (lo, hi)), r.area_fraction,
                      "; ".join(_snap_text(x, r.kind) for x in r.roots)) for r in regs]
             blocks.append(Table(f"regions-{name}", ("set", "δ intervals [1/s]", "fraction of bounds",
@@ -200,7 +201,7 @@ def _section_regions(ctx: ReportContext) -> Section:
             blocks.append(_fig(fig, f"regions-{name}", "λ̂2 and λ̂2 − λ2 of the Type II attacked ACC (Fig. 4 "
                                                          "equivalent) with the region boundaries (solid: "
                                                          "destabilising, dashed: degrading) and the casadi worst-"
-                                                         "case and stealthiest attacks."))
+                                                         "case and stealthiest attacks.", tight=False))
             rows = [(r.kind, len(r.boundaries), r.area_fraction) for r in regs]
             blocks.append(Table(f"regions-{name}", ("set", "boundary polylines", "fraction of bounds"),
                                 tuple(rows), f"Type II sets for `{name}` at v = {speed:.4g} m/s."))
