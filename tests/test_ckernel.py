@@ -345,3 +345,24 @@ def test_random_settings_bit_identical(case):
                                        dip=float(rng.uniform(0.0, 4.0)), seed=case))
     ref = simulate(rings, engine="numpy", **kw)
     assert_same(ref, simulate(rings, engine="c", **kw))
+
+
+def test_cc_may_be_a_command_with_arguments(tmp_path, monkeypatch):
+    # $CC is split like a shell word list ("ccache gcc", "env gcc"); the kernel built with it runs (same floats
+    # as the numpy engine) and its cache key covers the whole command
+    import shutil
+
+    from stabtools.sim.ckernel import _paths, c_compiler
+
+    if shutil.which("env") is None or shutil.which("gcc") is None:
+        pytest.skip("needs env and gcc on PATH")
+    monkeypatch.setenv("STABTOOLS_CACHE_DIR", str(tmp_path))
+    plain = _paths("int x;")[1]
+    monkeypatch.setenv("CC", "env gcc")
+    cmd, version = c_compiler()
+    assert cmd == (shutil.which("env"), "gcc") and version
+    assert _paths("int x;")[1] != plain
+    ring = mixed_ring(N, 1000.0, attack="type1", attack_params={"delta": 0.05})
+    kw = dict(duration=30.0, initial=InitialCondition(gap_noise=0.3), check_dt=False)
+    assert_same(simulate(ring, engine="numpy", **kw), simulate(ring, engine="c", **kw))
+    assert list(tmp_path.glob("kernels/stk_*.so"))

@@ -13,7 +13,7 @@ multiply-add: gcc contracts ``a*b + c`` by default) and no ``-ffast-math`` (``-f
 ``sqrt`` be one instruction; NaN and infinity semantics are kept).  The source goes to
 ``<cache>/kernels/stk_<hash>.c`` and the shared object beside it (:func:`stabtools.sim.kernel.cache_dir`),
 each written to a temporary file and moved into place (concurrent processes may build the same kernel);
-the hash covers the C text, the compiler path, its version line, the flags and the CPU's feature flags
+the hash covers the C text, the compiler command, its version line, the flags and the CPU's feature flags
 (``-march=native``).  The object is loaded with :mod:`ctypes`, argument types declared; this module never
 imports numba.  :func:`c_kernel_for` returns a Python ``run(...)`` with the numba kernel's signature, so
 :func:`stabtools.sim.kernel.kernel_loop` marshals the state for either.
@@ -30,6 +30,7 @@ import ctypes
 import functools
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -411,14 +412,16 @@ def _c_text(laws: LawSource) -> str:
 _COMPILER: dict[tuple, tuple] = {}
 
 
-def c_compiler() -> tuple[str, str]:
-    """The C compiler the kernels are built with and its version line.
+def c_compiler() -> tuple[tuple, str]:
+    """The C compiler command the kernels are built with and its version line.
 
     Returns
     -------
-    path, version : str
-        ``$CC`` if set (resolved on ``PATH`` when it is a bare name), else the first of ``cc``, ``gcc``,
-        ``clang`` found on ``PATH``; the first line of its ``--version`` output.
+    command : tuple of str
+        ``$CC`` if set (split like a shell word list, e.g. ``"ccache gcc"``; its program resolved on ``PATH``),
+        else the first of ``cc``, ``gcc``, ``clang`` found on ``PATH``.
+    version : str
+        The first line of its ``--version`` output.
 
     Raises
     ------
@@ -429,17 +432,24 @@ def c_compiler() -> tuple[str, str]:
     hit = _COMPILER.get(key)
     if hit is not None:
         return hit
-    names = [key[0]] if key[0] else ["cc", "gcc", "clang"]
+    try:
+        words = shlex.split(key[0]) if key[0] else []
+    except ValueError as exc:
+        raise KernelUnavailable(f"$CC cannot be parsed: {exc}") from None
+    if key[0] and not words:
+        raise KernelUnavailable("$CC is blank")
+    names = words[:1] or ["cc", "gcc", "clang"]
     path = next((p for p in (shutil.which(n) for n in names) if p), None)
     if path is None:
         raise KernelUnavailable(f"no C compiler ({'$CC=' + key[0] if key[0] else 'cc, gcc, clang'} not found)")
+    cmd = (path, *words[1:])
     try:
-        out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+        out = subprocess.run([*cmd, "--version"], capture_output=True, text=True, timeout=30)
     except (OSError, subprocess.SubprocessError) as exc:
         raise KernelUnavailable(f"the C compiler {path} does not run: {exc}") from None
     if out.returncode != 0:
         raise KernelUnavailable(f"the C compiler {path} does not run: {(out.stderr or out.stdout).strip()[:200]}")
-    _COMPILER[key] = hit = (path, (out.stdout.splitlines() or [""])[0])
+    _COMPILER[key] = hit = (cmd, (out.stdout.splitlines() or [""])[0])
     return hit
 
 
@@ -474,8 +484,8 @@ def _paths(text: str, prefix: str = "stk") -> tuple[object, object, tuple]:
     memo = (text, prefix, cc, str(root), CFLAGS)
     hit = _PATHS.get(memo)
     if hit is None:
-        key = hashlib.sha256("\0".join([text, cc, version, *CFLAGS, _cpu_flags()]).encode()).hexdigest()[:24]
-        hit = _PATHS[memo] = (root / f"{prefix}_{key}.c", root / f"{prefix}_{key}.so", (cc, *CFLAGS))
+        key = hashlib.sha256("\0".join([text, *cc, version, *CFLAGS, _cpu_flags()]).encode()).hexdigest()[:24]
+        hit = _PATHS[memo] = (root / f"{prefix}_{key}.c", root / f"{prefix}_{key}.so", (*cc, *CFLAGS))
     return hit
 
 
