@@ -366,3 +366,29 @@ def test_cc_may_be_a_command_with_arguments(tmp_path, monkeypatch):
     kw = dict(duration=30.0, initial=InitialCondition(gap_noise=0.3), check_dt=False)
     assert_same(simulate(ring, engine="numpy", **kw), simulate(ring, engine="c", **kw))
     assert list(tmp_path.glob("kernels/stk_*.so"))
+
+
+@pytest.mark.parametrize("bounds", [None, (-5.0, 5.0)])
+def test_nonfinite_error_of_the_earliest_step_whatever_the_ring_order(bounds):
+    # The C kernel runs each ring through all its steps before the next ring: the error it reports must still be
+    # the numpy engine's, the earliest step first.  Ring 1 (54 m) alone turns non-finite at a later step than
+    # ring 2 (60 m) alone (both computed below), so the error found first (ring 1's) must give way to ring 2's.
+    bad = custom_model("k*log(s - 20)", {"k": 1.0})  # NaN once a gap drops below 20 m
+    good = custom_model("0*s + c", {"c": 0.0})
+    rings = [Ring((Vehicle(good), Vehicle(good)), 60.0), Ring((Vehicle(bad), Vehicle(good)), 54.0),
+             Ring((Vehicle(bad), Vehicle(good)), 60.0)]
+    ics = [InitialCondition(speed=5.0)] + [InitialCondition(speed=5.0, dip=1.0, dip_vehicle=0)] * 2
+    kw = dict(duration=20, check_dt=False, accel_bounds=bounds)
+    alone = []
+    for ring, ic in zip(rings[1:], ics[1:], strict=True):
+        with pytest.raises(SimulationError) as exc:
+            simulate(ring, initial=ic, engine="numpy", **kw)
+        alone.append(int(str(exc.value).split(" at step ")[1].split()[0]))
+    assert alone[0] > alone[1]
+    msgs = []
+    for engine in ("numpy", "c"):
+        with pytest.raises(SimulationError) as exc:
+            simulate(rings, initial=ics, engine=engine, **kw)
+        msgs.append(str(exc.value))
+    assert msgs[0] == msgs[1]
+    assert f"scenario 2 at step {alone[1]} " in msgs[0]

@@ -5,7 +5,11 @@ same order (gaps, collision freeze and park, min gap and TTC histogram, window s
 acceleration clamp, numpy's pairwise summation for the speed statistics, the recording into the chunk
 buffers, energy rates, the update with the speed clamp, non-finite reporting with the numpy engine's
 priority).  The law loops are printed from the numpy engine's op lists by
-:func:`stabtools.sim.codegen.law_source` with ``lang="c"`` (no hand-copied model code).
+:func:`stabtools.sim.codegen.law_source` with ``lang="c"`` (no hand-copied model code).  One difference of
+loop order, none of results: rings are independent, so each ring runs every step of a chunk before the next
+ring (its state stays in the cache; numba's kernel runs every ring for one step, then the next step), and a
+non-finite state is reported as the numpy engine reports it: the earliest step, then the lowest phase, then
+the lowest slot.
 
 Compiled with ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on ``PATH``, with :data:`CFLAGS`:
 ``-O3 -march=native`` and, essential for bit-identical results, ``-ffp-contract=off`` (no fused
@@ -43,7 +47,7 @@ from stabtools.sim.kernel import KernelUnavailable, cache_dir, kernel_loop
 
 __all__ = ["CFLAGS", "c_available", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_library", "c_loop"]
 
-_TEMPLATE_VERSION = "c1"
+_TEMPLATE_VERSION = "c2"
 #: Flags of every kernel compile (``-mprefer-vector-width=512`` was measured and not kept: no faster on the
 #: AVX-512 development machine, see docs/bench.rst).
 CFLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno", "-fPIC", "-shared", "-std=c99")
@@ -111,11 +115,13 @@ static double rate_cpem(double v, double a, const double *c)
     return pb + c[7];
 }
 
-/* keep the error the numpy engine raises first: lowest phase (gap < acceleration < speed), then lowest slot */
-static void note(int64_t *err, double *errval, int64_t kind, int64_t sl, double value)
+/* keep the error the numpy engine raises first: earliest step, then lowest phase (gap < acceleration < speed),
+   then lowest slot (err: kind, step, slot) */
+static void note(int64_t *err, double *errval, int64_t step, int64_t kind, int64_t sl, double value)
 {
-    if (err[0] == 0 || kind < err[0] || (kind == err[0] && sl < err[2])) {
+    if (err[0] == 0 || step < err[1] || (step == err[1] && (kind < err[0] || (kind == err[0] && sl < err[2])))) {
         err[0] = kind;
+        err[1] = step;
         err[2] = sl;
         errval[0] = value;
     }
@@ -160,19 +166,34 @@ void stk_run(int64_t step0, int64_t step1, int64_t n_steps, double dt, double v_
     const double half = 0.5 * dt;
     /* a frozen scenario's acceleration is 0; the numpy engine clamps (and counts) it when 0 is out of bounds */
     const int ab_dead = has_ab && !(0.0 >= a_lo && 0.0 <= a_hi);
-    for (int64_t step = step0; step < step1; step++) {
-        const int warm = step >= n_warm;
-        const int in_win = n_m0 <= step && step <= n_m1;
-        const int do_stat = k_stat > 0 && step % k_stat == 0;
-        const int do_rec = k_rec > 0 && step % k_rec == 0;
-        const int64_t js = do_stat ? step / k_stat : 0;
-        const int64_t jr = do_rec ? step / k_rec - j0 : 0;
-        const int last = step == n_steps;
-        const int do_e = e_kind > 0 && in_win && step < n_m1;
-        for (int64_t b = 0; b < nb; b++) {
-            const int64_t base = b * m;
-            double *restrict Xb = X + base;
-            double *restrict Vb = V + base;
+    /* rings are independent: each ring runs every step of the chunk before the next ring (its state stays in
+       the cache; the numba kernel runs every ring for one step, then the next step: the same operations) */
+    for (int64_t b = 0; b < nb; b++) {
+        const int64_t base = b * m;
+        double *restrict Xb = X + base;
+        double *restrict Vb = V + base;
+        /* step % k and step / k of the decimated statistics and recording, counted (no division per step) */
+        int64_t sp = k_stat > 0 ? step0 % k_stat : 0, sj = k_stat > 0 ? step0 / k_stat : 0;
+        int64_t rp = k_rec > 0 ? step0 % k_rec : 0, rj = k_rec > 0 ? step0 / k_rec : 0;
+        for (int64_t step = step0; step < step1; step++) {
+            if (err[0] != 0 && step > err[1])
+                break; /* a ring has a non-finite state at an earlier step: the run ends at that step */
+            const int warm = step >= n_warm;
+            const int in_win = n_m0 <= step && step <= n_m1;
+            const int do_stat = k_stat > 0 && sp == 0;
+            const int64_t js = do_stat ? sj : 0;
+            if (k_stat > 0 && ++sp == k_stat) {
+                sp = 0;
+                sj++;
+            }
+            const int do_rec = k_rec > 0 && rp == 0;
+            const int64_t jr = do_rec ? rj - j0 : 0;
+            if (k_rec > 0 && ++rp == k_rec) {
+                rp = 0;
+                rj++;
+            }
+            const int last = step == n_steps;
+            const int do_e = e_kind > 0 && in_win && step < n_m1;
             if (!dead_scen[b]) {
                 /* gaps s_i = x_{i-1} - x_i - l_{i-1} (+ L for vehicle 0), relative speeds, count of gaps <= 0 */
                 const double *restrict offb = off + base;
@@ -193,7 +214,7 @@ void stk_run(int64_t step0, int64_t step1, int64_t n_steps, double dt, double v_
                     if (nan) {
                         for (int64_t i = 0; i < m; i++)
                             if (!finite_(s[i]))
-                                note(err, errval, 1, slot[base + i], s[i]);
+                                note(err, errval, step, 1, slot[base + i], s[i]);
                         continue;
                     }
                     /* collision: freeze the scenario and park it (equal gaps, standstill) */
@@ -271,20 +292,20 @@ void stk_run(int64_t step0, int64_t step1, int64_t n_steps, double dt, double v_
                         const double ak = a[i];
                         if (ak < a_lo) {
                             if (ak == -INFINITY) {
-                                note(err, errval, 2, slot[base + i], ak);
+                                note(err, errval, step, 2, slot[base + i], ak);
                                 bad = 1;
                             }
                             accel_clamped[b] += 1;
                             a[i] = a_lo;
                         } else if (ak > a_hi) {
                             if (ak == INFINITY) {
-                                note(err, errval, 2, slot[base + i], ak);
+                                note(err, errval, step, 2, slot[base + i], ak);
                                 bad = 1;
                             }
                             accel_clamped[b] += 1;
                             a[i] = a_hi;
                         } else if (ak != ak) {
-                            note(err, errval, 2, slot[base + i], ak);
+                            note(err, errval, step, 2, slot[base + i], ak);
                             bad = 1;
                         }
                     }
@@ -356,12 +377,8 @@ void stk_run(int64_t step0, int64_t step1, int64_t n_steps, double dt, double v_
             if (n_nf > 0) {
                 for (int64_t i = 0; i < m; i++)
                     if (!finite_(wr[i]))
-                        note(err, errval, 3, slot[base + i], wr[i]);
+                        note(err, errval, step, 3, slot[base + i], wr[i]);
             }
-        }
-        if (err[0] != 0) {
-            err[1] = step;
-            break;
         }
     }
     free(scratch);
