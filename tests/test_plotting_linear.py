@@ -9,6 +9,7 @@ eigenvalues for the ring plot; pixel boxes after an Agg draw for "the legend cov
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from stabtools.linear.ring import analyze_ring, mixed_ring
@@ -49,3 +50,34 @@ def test_ring_eigenvalue_plot():
     x = fig.axes[0].get_lines()[0].get_xdata()
     assert np.isclose(x.max(), res.max_real_eig)
     assert _legend_off_the_axes(fig)
+
+
+@pytest.mark.parametrize("which", ["bode", "nyquist", "response", "response-no-legend", "magnitude", "eigenvalues",
+                                   "ring-scan"])
+def test_fixed_layout_keeps_every_text_inside_the_figure_and_apart(which):
+    # The system figures are laid out at fixed margins (no constrained layout; the legend's rows reserved
+    # below the axes) and the report saves them without bbox_inches="tight" (one draw): so every text must lie
+    # inside the figure and no two texts of different axes (or the legend) overlap.
+    from stabtools.linear.systems import platoon_transfer_function, string_transfer_function
+    from stabtools.plotting.linear import ring_attack_scan_plot
+    from stabtools.plotting.systems import bode_plot, frequency_response_plot, nyquist_plot
+    from stabtools.regions.ringscan import paper_ring_factory, ring_attack_scan
+
+    systems = {"ACC": string_transfer_function(*ACC), "HDV": string_transfer_function(*HDV),
+               "platoon 2 × HDV + ACC": platoon_transfer_function(np.array([HDV, HDV, ACC]))}
+    peaks = {"ACC": peak_gain(*ACC), "HDV": peak_gain(*HDV)}
+    make = {
+        "bode": lambda: bode_plot(systems, peaks=peaks),
+        "nyquist": lambda: nyquist_plot(systems, peaks=peaks),
+        "response": lambda: frequency_response_plot(systems, peaks=peaks),
+        "response-no-legend": lambda: frequency_response_plot(systems, legend=False),
+        "magnitude": lambda: bode_magnitude_plot({"ACC": ACC, "HDV": HDV}, platoon=np.array([ACC, HDV])),
+        "eigenvalues": lambda: ring_eigenvalue_plot({"paper ring": analyze_ring(mixed_ring()).eigenvalues}),
+        "ring-scan": lambda: ring_attack_scan_plot(ring_attack_scan(
+            paper_ring_factory("type1", n_vehicles=10, length=350.0), "delta", [-0.05, 0.0, 0.05])),
+    }
+    fig = make[which]()
+    assert fig.get_layout_engine() is None
+    from test_plotting_simulation import assert_texts_inside_and_apart  # pixel boxes after an Agg draw
+
+    assert_texts_inside_and_apart(fig, at_least=8)

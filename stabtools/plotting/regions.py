@@ -45,8 +45,9 @@ def _callers_axes(ax, n):
 #: label), right of the last one, below (x tick labels and label), above (the title), the legend row added
 #: below when there is a legend, and each panel's colour bar (gap, width, then its tick labels and label).
 #: Chosen from matplotlib's constrained layout of the same figures (0.59-0.77 in left, 0.25-0.32 in top,
-#: 0.77-0.80 in below with a legend, colour bar 0.18 in wide at 0.18 in), with room for longer tick labels.
-_MARGINS = {"left": 0.8, "right": 0.2, "bottom": 0.55, "top": 0.35, "legend": 0.28,
+#: 0.77-0.80 in below with a legend, colour bar 0.18 in wide at 0.18 in), with room for longer tick labels
+#: (7 characters such as ``−0.0025`` left of a panel).
+_MARGINS = {"left": 0.95, "right": 0.2, "bottom": 0.55, "top": 0.35, "legend": 0.28,
             "cbar_pad": 0.18, "cbar_width": 0.18, "cbar_labels": 0.8}
 
 #: The figures laid out by :func:`_panels`: their legends go in the reserved row below the panels.

@@ -8,6 +8,8 @@ matplotlib, python-control (on use).
 
 from __future__ import annotations
 
+import math
+import weakref
 from collections.abc import Mapping
 
 import numpy as np
@@ -15,11 +17,45 @@ import numpy as np
 __all__ = ["frequency_response_plot", "bode_plot", "nyquist_plot", "ring_eigenvalue_plot"]
 
 
+#: Fixed margins of this module's new figures [in]: left of the axes (y tick labels and label), right, below
+#: the lowest axes (x tick labels and label), above, between stacked axes, and the legend below them (per row
+#: of 8-point entries, plus a pad).  Chosen from matplotlib's constrained layout of the same figures, with
+#: room for 7-character tick labels such as ``−0.0125`` (a ring's growth rate); :func:`_place` positions the
+#: axes once the legend's row count is known.
+_MARGINS = {"left": 1.0, "right": 0.3, "bottom": 0.55, "top": 0.15, "gap": 0.12, "legend_row": 0.19,
+            "legend_pad": 0.12}
+
+#: The figures made by :func:`_figure` (fixed layout): their axes are placed by :func:`_place`.
+_FIXED: weakref.WeakSet = weakref.WeakSet()
+
+
 def _figure(figsize):
-    """A new constrained-layout pyplot figure (pyplot, so that a notebook's inline backend shows it)."""
+    """A new pyplot figure (pyplot, so that a notebook's inline backend shows it) with a fixed layout.
+
+    Fixed margins (:data:`_MARGINS`, applied by :func:`_place`): the figure is drawn once when saved without
+    ``bbox_inches="tight"``, and its labels stay inside it (tests/test_plotting_linear.py); matplotlib's
+    constrained layout measured every tick label of the log axes on every draw.
+    """
     import matplotlib.pyplot as plt
 
-    return plt.figure(figsize=figsize, layout="constrained")
+    fig = plt.figure(figsize=figsize)
+    _FIXED.add(fig)
+    return fig
+
+
+def _place(fig, axes, heights, legend_rows: int) -> None:
+    """Stack ``axes`` (top to bottom, relative ``heights``) in a :func:`_figure` at the fixed margins, leaving
+    ``legend_rows`` rows for the legend below them."""
+    m = _MARGINS
+    width, height = fig.get_size_inches()
+    bottom = m["bottom"] + (legend_rows * m["legend_row"] + m["legend_pad"] if legend_rows else 0.0)
+    free = height - bottom - m["top"] - m["gap"] * (len(axes) - 1)
+    top = height - m["top"]
+    for a, h in zip(axes, heights, strict=True):
+        span = free * h / sum(heights)
+        a.set_position(((m["left"]) / width, (top - span) / height, (width - m["left"] - m["right"]) / width,
+                        span / height))
+        top -= span + m["gap"]
 
 
 def _axes(ax, figsize=(6.4, 4.0)):
@@ -80,6 +116,8 @@ def frequency_response_plot(systems: Mapping, *, frequency: np.ndarray | None = 
     ax.grid(True, which="both", alpha=0.3)
     if legend:
         _legend_below(fig, ax, 1)
+    elif fig in _FIXED:
+        _place(fig, [ax], (1,), 0)
     return fig
 
 
@@ -88,9 +126,19 @@ def _marks_peak(pk) -> bool:
     return pk is not None and bool(pk.stable_poles) and float(pk.frequency) > 0 and np.isfinite(pk.linf_norm)
 
 
-def _legend_below(fig, ax, ncol: int):
-    """The axes' legend outside the axes (below them, or beside a caller's axes), so it never covers a curve."""
+def _legend_below(fig, ax, ncol: int, axes=None, heights=(1,)):
+    """The axes' legend outside the axes (below them, or beside a caller's axes), so it never covers a curve.
+
+    On a :func:`_figure`, ``axes`` (default ``[ax]``, stacked with relative ``heights``) are placed by
+    :func:`_place` above the legend's rows."""
     handles, labels = ax.get_legend_handles_labels()
+    if fig in _FIXED:
+        ncol = max(1, min(ncol, len(handles)))
+        _place(fig, axes or [ax], heights, math.ceil(len(handles) / ncol))
+        if handles:
+            fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncol=ncol, fontsize=8,
+                       frameon=False, borderaxespad=0.3)
+        return
     if not handles:
         return
     if fig.get_layout_engine() is not None:  # constrained layout: room is made below the axes
@@ -140,7 +188,9 @@ def bode_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks: M
     w = np.geomspace(1e-3, 3.0, 600) if frequency is None else np.asarray(frequency, dtype=float)
     peaks = peaks or {}
     fig = _figure((6.4, 5.2))
-    mag_ax, ph_ax = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
+    mag_ax = fig.add_subplot(2, 1, 1)
+    ph_ax = fig.add_subplot(2, 1, 2, sharex=mag_ax)
+    mag_ax.tick_params(labelbottom=False)
     lowest = np.inf
     for k, (label, sys) in enumerate(systems.items()):
         resp = ct.frequency_response(sys, w)
@@ -168,7 +218,7 @@ def bode_plot(systems: Mapping, *, frequency: np.ndarray | None = None, peaks: M
     ph_ax.set_xlabel("angular frequency ω [rad/s]")
     for a in (mag_ax, ph_ax):
         a.grid(True, which="both", alpha=0.3)
-    _legend_below(fig, mag_ax, 1)
+    _legend_below(fig, mag_ax, 1, axes=[mag_ax, ph_ax], heights=(3, 2))
     return fig
 
 

@@ -106,10 +106,11 @@ def _section_single_vehicle(ctx: ReportContext) -> Section:
     fig = _fig(bode_plot(systems, frequency=w, peaks=peaks), "bode",
                "Bode diagram of each model's G(s) at the operating speed (python-control's frequency response; "
                "dot and dotted line: the exact peak ‖G‖∞ at ω*; dashed: |G| = 1, the string-stability bound"
-               f"{platoon}).")
+               f"{platoon}).", tight=False)  # fixed layouts (plotting.systems): drawn once
     nyquist = _fig(nyquist_plot(systems, peaks=peaks), "nyquist",
                    "Nyquist curves G(iω) of the same systems (python-control's Nyquist response; dotted: ω < 0). "
-                   "A string-stable G stays inside the unit circle; the dot is the exact peak |G(iω*)| = ‖G‖∞.")
+                   "A string-stable G stays inside the unit circle; the dot is the exact peak |G(iω*)| = ‖G‖∞.",
+                   tight=False)
     blocks = [
         Text(f"Linearisation at the operating speed v = {speed:.6g} m/s (the unattacked ring's equilibrium). "
              "β1 = ∂f/∂s, β2 = ∂f/∂Δv, β3 = ∂f/∂v (eq. 3.1); λ2 from eq. 3.2; G(s) = (β2 s + β1)/(s² + "
@@ -426,7 +427,8 @@ def _section_mixed_ring(ctx: ReportContext) -> Section:
             summary[name] = scan.to_json()
             fig = ring_attack_scan_plot(scan)
             blocks.append(_fig(fig, f"ring-{name}", "Ring growth rate vs the Type I gain; shaded: the attacked "
-                                                     "ACC's own λ2 > 0 (the paper's per-vehicle criterion)."))
+                                                     "ACC's own λ2 > 0 (the paper's per-vehicle criterion).",
+                               tight=False))
             sweep = (float(lo), float(hi))
             unstable = [tuple(iv) for iv in scan.unstable_intervals]
             exact_zero = _degrading_end_is_zero(scan, factory)
