@@ -386,9 +386,14 @@ def test_repr_report():
     assert "Example report" in text and "1.25" in text
 
 
-def test_build_report_example(tmp_path):
+def test_build_report_example(tmp_path, monkeypatch):
     mod = _load("build_report")
+    # built in this process (report.jobs = 1): the claims below do not depend on the worker count, and a report
+    # worker process beside the xdist workers only repeats imports (the jobs split: tests/test_report_build.py)
+    assert "\n[report]\n" in mod.SPEC
+    monkeypatch.setattr(mod, "SPEC", mod.SPEC.replace("\n[report]\n", "\n[report]\njobs = 1\n", 1))
     out = mod.main(["--small", "--out", str(tmp_path / "rep")])
+    assert out["spec"].report.jobs == 1
     root = Path(out["out"])
     assert (root / "report.md").exists() and (root / "report.html").exists()
     assert list((root / "figures").glob("*.png"))
