@@ -8,6 +8,7 @@ import fcntl
 import inspect
 import os
 import pickle
+import sys
 from pathlib import Path
 
 # One BLAS/OpenMP thread per process, set before numpy loads: pytest-xdist already runs one worker per core, and
@@ -20,7 +21,6 @@ import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
 
@@ -77,7 +77,11 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(autouse=True)
 def _close_figures():
     yield
-    plt.close("all")
+    # pyplot is not imported here (0.5 s, on the xdist controller's start-up path too): if no test imported
+    # it, no pyplot figure is open
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close("all")
 
 
 def session_once(tmp_path_factory, name: str, build):
