@@ -42,3 +42,13 @@ def test_main_leaves_the_environment_alone():
     before = dict(os.environ)
     assert main(["--version"]) == 0
     assert dict(os.environ) == before
+
+
+def test_the_console_script_entry_point_takes_an_argument_list(capsys):
+    # the reliability bench calls the installed entry point in-process with each generated argv
+    from stabtools.bench.reliability import _cli_main
+
+    entry = _cli_main()
+    assert entry(["--version"]) == 0
+    assert capsys.readouterr().out.startswith("stabtools ")
+    assert entry(["simulate", "--vehicles", "-1"]) == 2

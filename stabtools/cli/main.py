@@ -81,8 +81,8 @@ def _parser() -> argparse.ArgumentParser:
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def console() -> int:
-    """The ``stabtools`` command and ``python -m stabtools.cli``: :func:`main` on ``sys.argv[1:]`` in a fresh process.
+def console(argv: list[str] | None = None) -> int:
+    """The ``stabtools`` command and ``python -m stabtools.cli``: :func:`main` in a fresh process.
 
     Before numpy loads, the BLAS thread count defaults to one (``OPENBLAS_NUM_THREADS=1``, unless one of
     :data:`BLAS_THREAD_VARIABLES` is already set: an explicit setting is kept).  stabtools' matrices are small
@@ -91,6 +91,11 @@ def console() -> int:
     pool costs about 0.15 s of CPU when numpy loads and more at each LAPACK call, about 0.5 s of a
     ``stabtools simulate`` process on a 2-core machine.  Results do not depend on the thread count.
 
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments after the program name (default ``sys.argv[1:]``).
+
     Returns
     -------
     int
@@ -98,7 +103,7 @@ def console() -> int:
     """
     if "numpy" not in sys.modules and not any(os.environ.get(k) for k in BLAS_THREAD_VARIABLES):
         os.environ["OPENBLAS_NUM_THREADS"] = "1"  # this process (and its workers) only: it exits after main
-    return main()
+    return main(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
