@@ -223,6 +223,23 @@ def test_cli_report_and_bad_spec_keeps_previous_output(tmp_path, capsys):
     assert main(["report", "--out", str(out), "--format", "pdf"]) == 2
 
 
+@pytest.mark.parametrize("labels", [  # the settings labels of the paper report's energy sections
+    ["delta=0", "delta=0.1"], [f"delta={d:g}" for d in (-0.1, -0.08, -0.06, -0.04, -0.02, 0, 0.02, 0.04)],
+    [f"delta1={a:g}, delta2={b:g}" for a in (-0.3, 0.8) for b in (-0.7, 0.4)]])
+def test_energy_figure_with_flat_labels_fits_inside_unclipped(labels):
+    # Up to ENERGY_FLAT_LABELS settings the report saves the energy figure as laid out by tight_layout() (no
+    # bbox_inches="tight", one draw): every text, the legend right of the axes included, must lie inside it.
+    from test_plotting_simulation import assert_texts_inside_and_apart  # pixel boxes after an Agg draw
+
+    from stabtools.report.simsections import ENERGY_FLAT_LABELS, _energy_figure
+
+    assert len(labels) <= ENERGY_FLAT_LABELS
+    n = len(labels)
+    changes = {c: np.linspace(-0.02, 0.05 * (k + 1), n) for k, c in enumerate(("ring", "HDV", "ACC", "attacked ACC"))}
+    fig = _energy_figure(labels, changes, "Energy per 100 km under table2-type1 (vt-cpem)")
+    assert_texts_inside_and_apart(fig, at_least=n + 4)
+
+
 def test_packaged_errata_equals_reports_copy():
     from importlib import resources
 

@@ -492,6 +492,10 @@ def _section_prediction(ctx) -> Section:
     return Section("Prediction vs simulation", (text, table, figure), anchor="prediction")
 
 
+#: Most settings the energy figure labels horizontally (more are rotated by 60°).
+ENERGY_FLAT_LABELS = 8
+
+
 def _energy_figure(labels, changes: dict, title: str) -> mfigure.Figure:
     fig = mfigure.Figure(figsize=(7.5, 3.4))
     ax = fig.subplots()
@@ -500,7 +504,7 @@ def _energy_figure(labels, changes: dict, title: str) -> mfigure.Figure:
         ax.plot(x, 100 * np.asarray(ys, dtype=float), marker="o", ms=3, lw=1.2 if cls != "ring" else 2.2,
                 label=cls)
     ax.axhline(0.0, color="0.5", lw=0.8)
-    many = len(labels) > 8
+    many = len(labels) > ENERGY_FLAT_LABELS
     ax.set_xticks(x, labels, rotation=60 if many else 0, fontsize=7, ha="right" if many else "center")
     ax.set_ylabel("energy per 100 km vs unattacked [%]")
     ax.set_title(title, fontsize=9)
@@ -587,9 +591,12 @@ def _section_energy(ctx) -> Section:
         blocks.append(Text(f"**{name}** (unattacked ring: {base:.4g} {unit}). " + " ".join(verdicts)))
         blocks.append(Table(f"energy-{name}", header, tuple(rows),
                             f"Energy per 100 km under `{name}`, relative to the unattacked ring.", formats=".4g"))
+        # Up to 8 settings (horizontal tick labels) tight_layout() fits every label inside the figure, which is
+        # then saved as laid out (one draw); rotated labels can need more room: cropped to the drawn content.
         blocks.append(_fig(_energy_figure(labels, changes, f"Energy per 100 km under {name} ({cfg.model})"),
                            f"energy-{name}", f"Change of the energy use per 100 km under `{name}`, per vehicle class "
-                           "and for the whole ring, relative to the unattacked ring."))
+                           "and for the whole ring, relative to the unattacked ring.",
+                           tight=len(labels) > ENERGY_FLAT_LABELS))
     ctx.summary["energy"] = summary
     return Section("Energy", tuple(blocks), anchor="energy")
 
