@@ -139,3 +139,17 @@ def test_worst_case_boundaries_use_the_spec_rdc_margin(margin, inadmissible):
     entry = ctx.summary["worst_case"]["type2-fig4"]["boundary_lambda2"]
     assert entry["rdc_margin"] == float(margin)
     assert ("inadmissible" in entry["status"]) is inadmissible
+
+
+def test_compiled_engine_prefers_c_then_numba_then_numpy(monkeypatch):
+    # long runs default to a compiled kernel: the C one where a compiler works, numba otherwise, numpy last
+    import stabtools.sim.ckernel as ck
+    import stabtools.sim.kernel as nk
+
+    monkeypatch.setattr(ck, "c_available", lambda: True)
+    assert C.compiled_engine() == "c"
+    monkeypatch.setattr(ck, "c_available", lambda: False)
+    monkeypatch.setattr(nk, "numba_available", lambda: True)
+    assert C.compiled_engine() == "numba"
+    monkeypatch.setattr(nk, "numba_available", lambda: False)
+    assert C.compiled_engine() == "numpy"

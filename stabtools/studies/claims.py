@@ -34,7 +34,8 @@ from stabtools.linear.ring import Ring, analyze_ring
 from stabtools.sim.api import InitialCondition, simulate
 from stabtools.studies.paper_ring import DEFAULT_INITIAL, check_common
 
-__all__ = ["LongHorizonEvidence", "RankAgreement", "kendall_tau", "long_horizon_evidence", "severity_rank"]
+__all__ = ["LongHorizonEvidence", "RankAgreement", "compiled_engine", "kendall_tau", "long_horizon_evidence",
+           "severity_rank"]
 
 #: Default horizon of the long runs [s] (our choice; the paper states none).
 LONG_DURATION = 3600.0
@@ -67,7 +68,7 @@ class LongHorizonEvidence:
     duration, warmup, dt : float
         Horizon, start of the post-transient window and time step [s].
     scheme, engine : str
-        Integration scheme and the engine that ran (``"numba"``: the compiled kernel).
+        Integration scheme and the engine that ran (``"c"`` or ``"numba"``: a compiled kernel).
     """
 
     labels: tuple[str, ...]
@@ -232,6 +233,25 @@ def severity_rank(collision_time: Sequence[float], late_speed_std: Sequence[floa
     return np.array([float(levels.index(k)) if k is not None else np.nan for k in keys])
 
 
+def compiled_engine() -> str:
+    """The engine long runs use by default: ``"c"`` where a C compiler works, else ``"numba"`` where numba is
+    installed, else ``"numpy"``.
+
+    Unlike ``engine="auto"``, a compiled kernel runs even for laws with transcendental operations (its C-library
+    ``exp``/``tanh``/``pow`` may differ from numpy's in the last bit): over a 3600 s horizon of many settings the
+    numpy engine would cost minutes.
+
+    Returns
+    -------
+    str
+        An engine name of :func:`~stabtools.sim.api.simulate`.
+    """
+    from stabtools.sim.ckernel import c_available
+    from stabtools.sim.kernel import numba_available
+
+    return "c" if c_available() else ("numba" if numba_available() else "numpy")
+
+
 def long_horizon_evidence(
     settings: Sequence[tuple[str, str, Mapping[str, float], Ring]],
     *,
@@ -242,7 +262,7 @@ def long_horizon_evidence(
     initial: InitialCondition = DEFAULT_INITIAL,
     seed: int = 0,
     v_max: float = 30.0,
-    engine: str = "numba",
+    engine: str | None = None,
     analyses: Sequence | None = None,
 ) -> LongHorizonEvidence:
     """Run every setting over a long horizon and measure it four ways (growth rate, λ2, collision, spread).
@@ -264,8 +284,9 @@ def long_horizon_evidence(
     seed : int
     v_max : float
         Speed limit [m/s].
-    engine : {"numba", "auto", "numpy"}
-        Simulation engine (default the compiled kernel).
+    engine : {"c", "numba", "auto", "eager", "numpy"} or None
+        Simulation engine.  ``None`` (default): a compiled kernel whatever the law — the C kernel where a C
+        compiler works, else numba, else numpy (:func:`compiled_engine`); the engine that ran is recorded.
     analyses : sequence of RingAnalysis or None, optional
         :func:`~stabtools.linear.ring.analyze_ring` of each setting's ring where the caller has it already
         (one entry per setting; ``None`` entries, or no sequence, are computed here).
@@ -282,6 +303,7 @@ def long_horizon_evidence(
         warm-up or scheme.
     """
     check_common(dt, duration, scheme, warmup)
+    engine = compiled_engine() if engine is None else engine
     if not settings:
         raise ParameterError("The 'settings' parameter must hold at least one setting.")
     kinds = tuple(str(s[1]) for s in settings)

@@ -77,7 +77,7 @@ __all__ = ["run_sweep", "SweepResult", "read_results", "FIELDS", "MAX_WORKERS"]
 MAX_WORKERS = 256
 _SCHEMES = ("euler", "ballistic")
 _ENERGY = ("vt-cpfm", "vt-cpem")
-_ENGINES = ("auto", "numba", "numpy")
+_ENGINES = ("auto", "eager", "c", "numba", "numpy")
 
 
 @dataclass(frozen=True)
@@ -327,7 +327,7 @@ def run_sweep(
     energy : {"vt-cpfm", "vt-cpem"} or None
         Energy model (records every step: memory grows with ``batch_size × vehicles × steps``); ``None``
         skips energy.
-    engine : {"auto", "numba", "numpy"}
+    engine : {"auto", "eager", "c", "numba", "numpy"}
         Simulator engine (where :func:`~stabtools.sim.api.simulate` offers the choice; results are
         bit-identical between engines where the simulator says so).
     batch_size : int
