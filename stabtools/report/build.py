@@ -330,10 +330,12 @@ def _run_remote(spec: Scenario, units: list, order: list[int], pool, bar) -> dic
     return results
 
 
-#: Modules the units import on first use (numba, casadi, python-control, the plotting modules): imported by
-#: :func:`_preload` before the workers fork, so each worker inherits them instead of importing its own copy.
-_PRELOAD = ("numba", "stabtools.sim.kernel", "stabtools.regions.ringscan", "stabtools.regions.worstcase",
-            "stabtools.linear.closedforms", "stabtools.linear.systems", "stabtools.studies.claims",
+#: Modules the units import on first use (the kernel loaders, casadi, python-control, the plotting modules):
+#: imported by :func:`_preload` before the workers fork, so each worker inherits them instead of importing its own
+#: copy (numba too, when no C compiler works and the numba kernel is the one that runs).
+_PRELOAD = ("stabtools.sim.ckernel", "stabtools.sim.kernel", "stabtools.regions.ringscan",
+            "stabtools.regions.worstcase", "stabtools.linear.closedforms", "stabtools.linear.systems",
+            "stabtools.studies.claims",
             "stabtools.plotting.linear", "stabtools.plotting.regions", "stabtools.plotting.systems",
             "stabtools.plotting.validation", "matplotlib.backends.backend_agg")
 
@@ -343,7 +345,9 @@ def _preload() -> None:
     it runs itself); a module that fails to import is left to the unit that needs it."""
     if multiprocessing.get_start_method(allow_none=False) != "fork":
         return
-    for name in _PRELOAD:
+    from stabtools.sim.ckernel import c_available
+
+    for name in _PRELOAD if c_available() else ("numba", *_PRELOAD):
         try:
             importlib.import_module(name)
         except ImportError:  # pragma: no cover - optional dependency missing: the unit reports it
