@@ -9,7 +9,8 @@ priority).  The law loops are printed from the numpy engine's op lists by
 loop order, none of results: rings are independent, so each ring runs every step of a chunk before the next
 ring (its state stays in the cache; numba's kernel runs every ring for one step, then the next step), and a
 non-finite state is reported as the numpy engine reports it: the earliest step, then the lowest phase, then
-the lowest slot.
+the lowest slot.  A law group with few members in a ring is evaluated on those only (numba's kernel evaluates
+every group on the whole ring and selects).
 
 Compiled with ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on ``PATH``, with :data:`CFLAGS`:
 ``-O3 -march=native`` and, essential for bit-identical results, ``-ffp-contract=off`` (no fused
@@ -47,7 +48,7 @@ from stabtools.sim.kernel import KernelUnavailable, cache_dir, kernel_loop
 
 __all__ = ["CFLAGS", "c_available", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_library", "c_loop"]
 
-_TEMPLATE_VERSION = "c2"
+_TEMPLATE_VERSION = "c3"
 #: Flags of every kernel compile (``-mprefer-vector-width=512`` was measured and not kept: no faster on the
 #: AVX-512 development machine, see docs/bench.rst).
 CFLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno", "-fPIC", "-shared", "-std=c99")
@@ -153,7 +154,10 @@ void stk_run(int64_t step0, int64_t step1, int64_t n_steps, double dt, double v_
 {
     /* per-ring scratch rows */
     double *scratch = calloc((size_t)(5 * m), sizeof(double));
-    if (scratch == NULL) {
+    int64_t *gidx = malloc(sizeof(int64_t) * (size_t)({NG} * m)); /* members of each law group, per ring */
+    if (scratch == NULL || gidx == NULL) {
+        free(scratch);
+        free(gidx);
         err[0] = -1;
         return;
     }
@@ -172,6 +176,7 @@ void stk_run(int64_t step0, int64_t step1, int64_t n_steps, double dt, double v_
         const int64_t base = b * m;
         double *restrict Xb = X + base;
         double *restrict Vb = V + base;
+{RING}
         /* step % k and step / k of the decimated statistics and recording, counted (no division per step) */
         int64_t sp = k_stat > 0 ? step0 % k_stat : 0, sj = k_stat > 0 ? step0 / k_stat : 0;
         int64_t rp = k_rec > 0 ? step0 % k_rec : 0, rj = k_rec > 0 ? step0 / k_rec : 0;
@@ -382,6 +387,7 @@ void stk_run(int64_t step0, int64_t step1, int64_t n_steps, double dt, double v_
         }
     }
     free(scratch);
+    free(gidx);
 }
 """
 
@@ -394,26 +400,55 @@ _ONE_GROUP = """{
     }
 }
 """
-_GROUP = """if (gst[b * gcols + {g1}] > gst[b * gcols + {g}]) {  /* group {g} has vehicles in this ring */
-{HEAD}    for (int64_t k = 0; k < m; k++) {
-        const double sk = s[k], dk = dv[k], vk = Vb[k];
-        (void)sk; (void)dk; (void)vk;
+_GROUP = """{  /* group {g}: its members only when they are few, else every vehicle and a select */
+{HEAD}    const int64_t ng = gcnt[{g}];
+    if (4 * ng <= m) {
+        const int64_t *ix = gidx + {g} * m;
+        for (int64_t kk = 0; kk < ng; kk++) {
+            const int64_t k = ix[kk];
+            const double sk = s[k], dk = dv[k], vk = Vb[k];
+            (void)sk; (void)dk; (void)vk;
 {BODY}
-        a[k] = grpb[k] == {g} ? acc : a[k];
+            a[k] = acc;
+        }
+    } else {
+        for (int64_t k = 0; k < m; k++) {
+            const double sk = s[k], dk = dv[k], vk = Vb[k];
+            (void)sk; (void)dk; (void)vk;
+{BODY}
+            a[k] = grpb[k] == {g} ? acc : a[k];
+        }
+    }
+}
+"""
+#: Per ring, before its steps (several law groups): each group's member count and positions in the ring.
+_RING_GROUPS = """const int64_t *grpb = grp + base;
+int64_t gcnt[{G}];
+for (int64_t g = 0; g < {G}; g++)
+    gcnt[g] = gst[b * gcols + g + 1] - gst[b * gcols + g];
+{
+    int64_t fill[{G}];
+    for (int64_t g = 0; g < {G}; g++)
+        fill[g] = 0;
+    for (int64_t k = 0; k < m; k++) {
+        const int64_t g = grpb[k];
+        gidx[g * m + fill[g]++] = k;
     }
 }
 """
 
 
 def _law_loops(laws: LawSource) -> str:
-    """The law section of ``stk_run`` (unindented), as :func:`stabtools.sim.kernel._law_loops` for numba: one
-    loop per group; with several groups each group present in the ring is evaluated on every vehicle and kept
-    (a select) where the vehicle belongs to it."""
-    blocks = [(_ONE_GROUP if len(laws.bodies) == 1 else _GROUP).replace("{g}", str(g)).replace("{g1}", str(g + 1))
+    """The law section of ``stk_run`` (unindented): one loop per law group.  With several groups, a group with at
+    most a quarter of the ring's vehicles is evaluated on its members only (their ring positions, listed once
+    per ring), a larger one as in the numba kernel (:func:`stabtools.sim.kernel._law_loops`): on every vehicle,
+    kept (a select) where the vehicle belongs to it.  Either way each member's operations are the same."""
+    one = len(laws.bodies) == 1
+    blocks = [(_ONE_GROUP if one else _GROUP).replace("{g}", str(g))
               .replace("{HEAD}", textwrap.indent(h, " " * 4))
-              .replace("{BODY}", textwrap.indent(b.rstrip("\n"), " " * 8))
+              .replace("{BODY}", textwrap.indent(b.rstrip("\n"), " " * (8 if one else 12)))
               for g, (h, b) in enumerate(zip(laws.heads, laws.bodies, strict=True))]
-    return ("" if len(blocks) == 1 else "const int64_t *grpb = grp + base;\n") + "".join(blocks)
+    return "".join(blocks)
 
 
 def _c_text(laws: LawSource) -> str:
@@ -422,8 +457,10 @@ def _c_text(laws: LawSource) -> str:
         raise ValueError("the C kernel needs law_source(..., lang='c')")
     laws_text = textwrap.indent(_law_loops(laws).rstrip("\n"), " " * 12)
     prelude = textwrap.indent(laws.prelude.rstrip("\n"), " " * 4) if laws.prelude else ""
+    n_g = len(laws.bodies)
+    ring = "" if n_g == 1 else textwrap.indent(_RING_GROUPS.replace("{G}", str(n_g)).rstrip("\n"), " " * 8)
     return (_HEADER.replace("{version}", _TEMPLATE_VERSION).replace("{PRELUDE}", prelude)
-            .replace("{LAWS}", laws_text))
+            .replace("{LAWS}", laws_text).replace("{RING}", ring).replace("{NG}", str(n_g)))
 
 
 _COMPILER: dict[tuple, tuple] = {}
