@@ -17,16 +17,21 @@ from pathlib import Path
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import matplotlib  # noqa: E402
-
-matplotlib.use("Agg")
-
 import pytest  # noqa: E402
-from hypothesis import settings  # noqa: E402
 
-# Property tests draw the same examples every run: a failure always reproduces.
-settings.register_profile("stabtools", derandomize=True, deadline=None)
-settings.load_profile("stabtools")
+
+def pytest_configure(config):
+    """Non-interactive matplotlib, and property tests that draw the same examples every run (a failure always
+    reproduces), in each process that runs tests: not in the pytest-xdist controller, which runs none (their
+    imports cost 0.6 s of its start-up, before it starts the workers)."""
+    if os.environ.get("PYTEST_XDIST_WORKER") is None and config.getoption("numprocesses", None):
+        return
+    import matplotlib
+    from hypothesis import settings
+
+    matplotlib.use("Agg")
+    settings.register_profile("stabtools", derandomize=True, deadline=None)
+    settings.load_profile("stabtools")
 
 
 TESTS = Path(__file__).resolve().parent
