@@ -328,10 +328,14 @@ def _compiled_engines() -> tuple[str, ...]:
 
 def _engines(out: dict, name: str, call, engines) -> None:
     """Time ``call(engine)`` on each engine; figures and the ratios side by side: ``<name>.<compiled>_vs_numpy_*``
-    for each compiled engine and ``<name>.c_vs_numba_*`` (CPU and wall)."""
+    for each compiled engine and ``<name>.c_vs_numba_*`` (CPU and wall).  A call under 2 s CPU is timed 3 times
+    and the best CPU and wall times kept (the shared machine's noise is one-sided)."""
     rate = {}
     for eng in engines:
         res, wall, cpu = _timed(lambda eng=eng: call(eng))
+        for _ in range(2 if cpu < 2.0 else 0):
+            _, w, c = _timed(lambda eng=eng: call(eng))
+            wall, cpu = min(wall, w), min(cpu, c)
         rate[eng] = (res.vehicle_steps / cpu, res.vehicle_steps / wall)
         out[f"{name}.{eng}.cpu_vehicle_steps_per_s"] = rate[eng][0]
         out[f"{name}.{eng}.vehicle_steps_per_s"] = rate[eng][1]
