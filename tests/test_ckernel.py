@@ -295,6 +295,10 @@ def test_compiler_missing_or_failing_falls_back_and_says_so(tmp_path, monkeypatc
     with pytest.raises(ParameterError, match="the C compiler failed: fakecc: error: this compiler always fails$"):
         simulate(rings, engine="c", **kw)
     assert not list((tmp_path / "cache" / "kernels").glob("*.so*"))  # no partial object left behind
+    fake.write_text("#!/bin/sh\nif [ \"$1\" = --version ]; then echo 'fakecc 1.0'; exit 0; fi\n"
+                    "echo 'fakecc: error: called again' >&2\nexit 1\n")
+    with pytest.raises(ParameterError, match="this compiler always fails$"):  # the failure is not retried
+        simulate(rings, engine="c", **kw)
     # with PATH emptied (no $CC) no compiler is found either
     monkeypatch.delenv("CC")
     monkeypatch.setenv("PATH", str(tmp_path))

@@ -683,8 +683,15 @@ def c_library(text: str, prefix: str = "stk") -> ctypes.CDLL:
     hit = _LIBS.get(str(so))
     if hit is not None:
         return hit
+    failed = _FAILED.get(str(so))
+    if failed is not None:
+        raise KernelUnavailable(failed)  # this process tried already: not every call pays a failing compile
     if not so.is_file():
-        _build(text, src, so, cmd)
+        try:
+            _build(text, src, so, cmd)
+        except KernelUnavailable as exc:
+            _FAILED[str(so)] = str(exc)
+            raise
     try:
         lib = ctypes.CDLL(str(so))
     except OSError as exc:
@@ -694,6 +701,7 @@ def c_library(text: str, prefix: str = "stk") -> ctypes.CDLL:
 
 
 _LIBS: dict[str, ctypes.CDLL] = {}
+_FAILED: dict[str, str] = {}  # .so path -> why its build failed in this process
 
 
 def c_kernel_for(laws: LawSource):
