@@ -153,3 +153,28 @@ def test_compiled_engine_prefers_c_then_numba_then_numpy(monkeypatch):
     assert C.compiled_engine() == "numba"
     monkeypatch.setattr(nk, "numba_available", lambda: False)
     assert C.compiled_engine() == "numpy"
+
+
+def test_default_engine_falls_through_when_a_kernel_cannot_be_built(monkeypatch):
+    from stabtools.core.errors import ParameterError
+
+    tried = []
+
+    def fake(rings, *, engine, **kw):
+        tried.append(engine)
+        if engine == "c":
+            raise ParameterError("engine='c' cannot run this simulation: the compiler failed")
+        return engine
+
+    monkeypatch.setattr(C, "simulate", fake)
+    monkeypatch.setattr(C, "compiled_engine", lambda: "c")
+    assert C._run([], None) == "numba" and tried == ["c", "numba"]
+    tried.clear()
+    assert C._run([], "numpy") == "numpy" and tried == ["numpy"]  # an explicit engine: no fallback
+
+    def bad(rings, *, engine, **kw):  # bad input is raised as it is, not retried on another engine
+        raise ParameterError("The 'dt' parameter must be > 0. Got -1 instead.")
+
+    monkeypatch.setattr(C, "simulate", bad)
+    with pytest.raises(ParameterError, match="'dt'"):
+        C._run([], None)

@@ -252,6 +252,22 @@ def compiled_engine() -> str:
     return "c" if c_available() else ("numba" if numba_available() else "numpy")
 
 
+def _run(rings, engine: str | None, **kw):
+    """:func:`simulate` on ``engine``; ``None``: :func:`compiled_engine`, and where that kernel cannot be built
+    after all (e.g. the compiler fails on this law), the next of C, numba, numpy."""
+    if engine is not None:
+        return simulate(rings, engine=engine, **kw)
+    first = compiled_engine()
+    order = ("c", "numba", "numpy")
+    for name in order[order.index(first):]:
+        try:
+            return simulate(rings, engine=name, **kw)
+        except ParameterError as exc:
+            if name == "numpy" or not str(exc).startswith(f"engine='{name}' cannot run"):
+                raise
+    raise AssertionError("unreachable")  # pragma: no cover - numpy either runs or raises
+
+
 def long_horizon_evidence(
     settings: Sequence[tuple[str, str, Mapping[str, float], Ring]],
     *,
@@ -286,7 +302,8 @@ def long_horizon_evidence(
         Speed limit [m/s].
     engine : {"c", "numba", "auto", "eager", "numpy"} or None
         Simulation engine.  ``None`` (default): a compiled kernel whatever the law — the C kernel where a C
-        compiler works, else numba, else numpy (:func:`compiled_engine`); the engine that ran is recorded.
+        compiler works, else numba, else numpy (:func:`compiled_engine`; a kernel that cannot be built falls
+        through to the next); the engine that ran is recorded.
     analyses : sequence of RingAnalysis or None, optional
         :func:`~stabtools.linear.ring.analyze_ring` of each setting's ring where the caller has it already
         (one entry per setting; ``None`` entries, or no sequence, are computed here).
@@ -303,7 +320,6 @@ def long_horizon_evidence(
         warm-up or scheme.
     """
     check_common(dt, duration, scheme, warmup)
-    engine = compiled_engine() if engine is None else engine
     if not settings:
         raise ParameterError("The 'settings' parameter must hold at least one setting.")
     kinds = tuple(str(s[1]) for s in settings)
@@ -325,8 +341,8 @@ def long_horizon_evidence(
     steps = dt * round(duration / dt)
     for kind in dict.fromkeys(kinds):
         idx = [i for i, k in enumerate(kinds) if k == kind]
-        sim = simulate([settings[i][3] for i in idx], duration=steps, dt=dt, scheme=scheme, v_max=v_max,
-                       initial=initial, stats_every=1.0, warmup=warmup, seed=seed, check_dt=False, engine=engine)
+        sim = _run([settings[i][3] for i in idx], engine, duration=steps, dt=dt, scheme=scheme, v_max=v_max,
+                   initial=initial, stats_every=1.0, warmup=warmup, seed=seed, check_dt=False)
         engines.append(sim.engine)
         st = sim.stats
         for b, i in enumerate(idx):
