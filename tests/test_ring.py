@@ -185,3 +185,46 @@ def test_mixed_ring_shares_one_vehicle_per_class_and_analyses_like_distinct_vehi
     a, b = analyze_ring(ring), analyze_ring(distinct)
     assert a.speed == b.speed
     np.testing.assert_array_equal(a.eigenvalues, b.eigenvalues)
+
+
+def _saturating_ring(delta):
+    # a saturating ACC (|f| <= k1 e = 0.5 m/s^2 from the gap term) under a Type I gain delta: its equilibrium
+    # gap s0 + h v - e atanh(delta v / (k1 e)) exists only below v = k1 e / delta and falls to 0 before that
+    from stabtools.models.laws import custom_model
+
+    acc = custom_model("k1*e*tanh((s - s0 - h*v)/e) + k2*dv", {"k1": 0.1, "e": 5, "s0": 5, "h": 1.5, "k2": 0.5})
+    return mixed_ring(20, 700.0, acc=acc, acc_every=2, attack="type1", attack_params={"delta": delta})
+
+
+def _gap_sums(ring, speeds):
+    # Independent computation: each vehicle's equilibrium_gap(strict=False) at every speed (NaN: none)
+    from stabtools.linear.equilibrium import equilibrium_gap
+
+    return np.sum([equilibrium_gap(v.model, speeds, v.params, strict=False) for v in ring.vehicles], axis=0)
+
+
+def test_ring_equilibrium_is_no_jump_where_a_gap_stops_existing():
+    # delta = 0.08: the attacked ACCs' gaps exist only below 6.25 m/s; on a dense grid of the speeds where every
+    # gap exists the gaps never add up to the 600 m free (the former result was a "root" at 6.21 m/s, where
+    # the sum jumps from 203 m to "infinite" as the attacked gap reaches 0)
+    ring = _saturating_ring(0.08)
+    sums = _gap_sums(ring, np.linspace(0.0, 6.25, 20001))
+    assert np.nanmax(sums) < ring.free_length - 100.0
+    with pytest.raises(EquilibriumError, match="no positive equilibrium gap"):
+        ring_equilibrium(ring)
+    # delta = 0.02 (the attacked gap exists up to 25 m/s): a true equilibrium, gaps summing to the free length
+    ok = _saturating_ring(0.02)
+    eq = ring_equilibrium(ok)
+    assert abs(_gap_sums(ok, np.array([eq.speed]))[0] - ok.free_length) < 1e-9
+    assert eq.gaps.min() > 0
+
+
+def test_batched_equilibria_agree_on_rings_without_equilibrium():
+    from stabtools.sim.api import InitialCondition, simulate
+    from stabtools.sim.initial import ring_equilibria
+
+    speeds, gaps = ring_equilibria([_saturating_ring(0.08), _saturating_ring(0.02)])
+    assert np.isnan(speeds[0]) and np.all(np.isnan(gaps[0]))
+    assert abs(speeds[1] - ring_equilibrium(_saturating_ring(0.02)).speed) < 1e-12
+    with pytest.raises(EquilibriumError, match="no equilibrium"):
+        simulate(_saturating_ring(0.08), duration=1.0, initial=InitialCondition(), engine="numpy")

@@ -205,11 +205,14 @@ def test_batch_equals_one_by_one_exactly():
     # Elementwise arithmetic does not depend on the batch: bitwise equality, including a collided scenario.
     rings = [small_ring(length=L, attack="type1", attack_params={"delta": d})
              for L, d in [(350, 0.0), (400, 0.05), (350, 0.3), (300, -0.05)]]
-    ic = InitialCondition(gap_noise=0.5, dip=1.0)
-    batch = simulate(rings, duration=120, initial=ic, record_every=2.0, warmup=10)
+    # delta = 0.3 > tau k1: the attacked ACCs' gap 21.51 - 3.5 v m vanishes at 6.1 m/s, below the speed the free
+    # 300 m need, so that ring has no equilibrium: it starts from uniform gaps at 5 m/s (and collides)
+    ics = [InitialCondition(gap_noise=0.5, dip=1.0)] * 4
+    ics[2] = InitialCondition(kind="uniform", speed=5.0, gap_noise=0.5, dip=1.0)
+    batch = simulate(rings, duration=120, initial=ics, record_every=2.0, warmup=10)
     assert batch.collided.any(), "the test needs one collided scenario"
     for b, ring in enumerate(rings):
-        one = simulate(ring, duration=120, initial=ic, record_every=2.0, warmup=10)
+        one = simulate(ring, duration=120, initial=ics[b], record_every=2.0, warmup=10)
         np.testing.assert_array_equal(one.position[0], batch.position[b])
         np.testing.assert_array_equal(one.speed[0], batch.speed[b])
         np.testing.assert_array_equal(one.stats.ttc_below[0], batch.stats.ttc_below[b])

@@ -252,6 +252,12 @@ def _class_gap(veh: Vehicle):
     return gap
 
 
+#: Largest ``|Σ_i s_e,i(v*) − free length|`` accepted at a root ``v*``, relative to the free length: the sum is
+#: continuous through a true equilibrium (a bracket of ~1e-13 m/s leaves a residual far below this), while a
+#: sign change where some vehicle's equilibrium gap stops existing (counted as ``inf``) is a jump, not a root.
+EQUILIBRIUM_RTOL = 1e-6
+
+
 class _GapSum:
     """``Σ_i s_e,i(v)`` [m] of a ring (``inf`` where some vehicle has no equilibrium gap), its vehicle classes
     grouped once: one closed-form evaluation per class and call."""
@@ -280,6 +286,10 @@ class _GapSum:
 
 def ring_equilibrium(ring: Ring, *, xtol: float = 1e-13) -> RingEquilibrium:
     """Common equilibrium speed from ``Σ_i s_e,i(v) = L − Σ_i l_i``, by bracketing and bisection.
+
+    The root is accepted only where the gaps add up to the free length (:data:`EQUILIBRIUM_RTOL`): a speed
+    where the sum jumps past it because some vehicle's equilibrium gap stops existing (e.g. a Type I gain
+    ``δ > τ k1`` shrinking an attacked ACC's gap to zero) is no equilibrium.
 
     Raises
     ------
@@ -316,6 +326,13 @@ def ring_equilibrium(ring: Ring, *, xtol: float = 1e-13) -> RingEquilibrium:
     j = int(above[0])
     speed = float(bisect(lambda v: total_gap(v) - target, np.array([grid[max(j - 1, 0)]]),
                          np.array([grid[j]]), steps=200, atol=xtol, rtol=xtol, check_bracket=False)[0])
+    with np.errstate(all="ignore"):
+        at = float(total_gap(np.array([speed]))[0])
+    if not abs(at - target) <= EQUILIBRIUM_RTOL * max(target, 1.0):
+        below = float(np.max(total[:j], initial=lo_val))
+        raise EquilibriumError(
+            f"no equilibrium: up to {speed:.6g} m/s the gaps total at most {below:g} m < {target:g} m free, and "
+            "above it some vehicle has no positive equilibrium gap")
     gaps = np.empty(ring.size)
     beta = np.empty((ring.size, 3))
     for idx, veh in zip(total_gap.classes, total_gap.reps, strict=True):

@@ -19,7 +19,7 @@ from stabtools.core.errors import EquilibriumError, ParameterError
 from stabtools.core.roots import bisect_replayed
 from stabtools.linear.equilibrium import _closed_gap, equilibrium_gap
 from stabtools.linear.linearization import betas
-from stabtools.linear.ring import Ring, ring_jacobian
+from stabtools.linear.ring import EQUILIBRIUM_RTOL, Ring, ring_jacobian
 
 __all__ = ["InitialCondition", "initial_state", "ring_equilibria", "euler_dt_bound", "ring_modes", "ring_period"]
 
@@ -371,6 +371,12 @@ def _equilibria_unique(reps, vclass, target, iterations, with_beta):
         safe = np.where(ok, speed, 0.0)
         g = class_gaps(safe)
     gaps = np.take_along_axis(g, vclass, axis=1)
+    # a root only where the gaps add up to the free length: where some class's gap stops existing (NaN, inf in
+    # the sum) the sign change is a jump, not an equilibrium (linear.ring.EQUILIBRIUM_RTOL)
+    with np.errstate(all="ignore"):
+        resid = np.abs(gaps.sum(axis=1) - target)
+    ok &= resid <= EQUILIBRIUM_RTOL * np.maximum(target, 1.0)
+    speed = np.where(ok, speed, np.nan)
     gaps[~ok] = np.nan
     beta = None
     if with_beta:
