@@ -25,8 +25,13 @@ def test_json_keys_no_collision(capsys):
 
 
 def test_json_collision_events(capsys):
-    rc, out, _ = _run(capsys, "--vehicles", "10", "--length", "350", "--attack", "type1", "--delta", "0.3",
-                      "--duration", "200", "--dip", "3", "--json")
+    # delta = 0.3 > tau k1: the attacked ACCs' gap 21.51 - 3.5 v m vanishes at 6.1 m/s, before the 300 m free are
+    # taken up, so the ring has no equilibrium (exit 2 with the reason) and starts from uniform gaps at 5 m/s
+    args = ("--vehicles", "10", "--length", "350", "--attack", "type1", "--delta", "0.3", "--duration", "200",
+            "--dip", "3", "--json")
+    rc, _, err = _run(capsys, *args)
+    assert rc == 2 and "has no equilibrium" in err
+    rc, out, _ = _run(capsys, *args, "--initial", "uniform", "--speed", "5")
     assert rc == 0
     obj = json.loads(out)
     assert obj["collided"] is True
