@@ -17,6 +17,11 @@ from pathlib import Path
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+# Bytecode of the test modules (pytest's assert-rewritten copies) and of the package is cached in the gitignored
+# __pycache__ directories even where PYTHONDONTWRITEBYTECODE=1 is set in the environment: otherwise every xdist
+# worker rewrites and compiles all of them again at each run (~3.5 CPU-s per worker on a 2-core machine).
+sys.dont_write_bytecode = False
+
 import pytest  # noqa: E402
 
 

@@ -18,8 +18,23 @@ from stabtools.linear.closedforms import DELTA, DELTA1, DELTA2, K1, K2, TABLE1, 
 # §3–§4 analytic claims (OVRV, eq. 3.3–3.23 and 4.1–4.20)
 # =====================================================================================================
 
-P1, D1 = cf.printed().type1, cf.derived().type1
-P2, D2 = cf.printed().type2, cf.derived().type2
+
+class _OnFirstUse:
+    """Attribute access to ``make()``'s result, computed when a test first reads it, not at collection: the
+    toolbox's derivation (``cf.derived()``, ~1.5 s of sympy) then runs only on the xdist worker that runs these
+    tests (``cf.printed``/``cf.derived`` are cached, so every read sees the same objects)."""
+
+    def __init__(self, make):
+        self._make = make
+
+    def __getattr__(self, name):
+        return getattr(self._make(), name)
+
+
+# one xdist worker derives them (not both: ``--dist loadgroup``)
+pytestmark = pytest.mark.xdist_group("test_paper::closed_forms")
+P1, D1 = _OnFirstUse(lambda: cf.printed().type1), _OnFirstUse(lambda: cf.derived().type1)
+P2, D2 = _OnFirstUse(lambda: cf.printed().type2), _OnFirstUse(lambda: cf.derived().type2)
 SQ = sp.sqrt(K2**2 + 2 * K1)
 X = DELTA - TAU * K1  # β̃3
 EPS = sp.Symbol("epsilon", positive=True)

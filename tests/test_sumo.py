@@ -8,8 +8,16 @@ from stabtools.cli.main import main
 from stabtools.core.errors import ParameterError
 from stabtools.studies.sumo import crosscheck, export, sumo_available
 
-OK, WHY = sumo_available()
-needs_sumo = pytest.mark.skipif(not OK, reason=f"{WHY}; .ci/run installs the [sumo] extra")
+
+@pytest.fixture
+def _sumo():
+    # checked when a test runs, not at collection: loading libsumo costs every xdist worker ~0.3 s
+    ok, why = sumo_available()
+    if not ok:
+        pytest.skip(f"{why}; .ci/run installs the [sumo] extra")
+
+
+needs_sumo = pytest.mark.usefixtures("_sumo")
 
 
 @needs_sumo
