@@ -18,7 +18,7 @@ from stabtools import __version__
 
 __all__ = ["AREAS", "run_benchmarks"]
 
-AREAS = ("linear", "regions", "worstcase", "sim", "experiments", "report", "reliability", "sweep", "sumo")
+AREAS = ("linear", "regions", "worstcase", "sim", "experiments", "report", "reliability", "sweep", "sumo", "startup")
 
 
 def run_benchmarks(areas=AREAS, *, quick: bool = False, jobs: int = 1) -> dict:

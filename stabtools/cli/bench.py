@@ -9,7 +9,8 @@ HELP = "measure the toolbox's speed and memory figures (all in one run)"
 
 #: The benchmark areas, enumerated for ``--only`` without importing the benchmarks (numpy); the same tuple as
 #: :data:`stabtools.bench.run.AREAS` (tests/test_vocabulary.py checks).
-AREA_CHOICES = ("linear", "regions", "worstcase", "sim", "experiments", "report", "reliability", "sweep", "sumo")
+AREA_CHOICES = ("linear", "regions", "worstcase", "sim", "experiments", "report", "reliability", "sweep", "sumo",
+                "startup")
 
 
 def add_arguments(parser) -> None:
