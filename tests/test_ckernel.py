@@ -238,7 +238,7 @@ _CHILD = textwrap.dedent("""
     import json, sys, warnings
     from stabtools.linear.ring import mixed_ring
     from stabtools.sim.api import InitialCondition, simulate
-    ring = mixed_ring(12, 600.0, attack="type1", attack_params={"delta": 0.04})
+    ring = mixed_ring(12, 600.0, acc_every=0)  # one law group: the smallest kernel to build
     out = []
     for engine in sys.argv[1:]:
         res = simulate(ring, duration=30.0, initial=InitialCondition(gap_noise=0.3), engine=engine, check_dt=False)
@@ -366,7 +366,7 @@ def test_cc_may_be_a_command_with_arguments(tmp_path, monkeypatch):
     cmd, version = c_compiler()
     assert cmd == (shutil.which("env"), "gcc") and version
     assert _paths("int x;")[1] != plain
-    ring = mixed_ring(N, 1000.0, attack="type1", attack_params={"delta": 0.05})
+    ring = mixed_ring(N, 1000.0, acc_every=0)  # one law group: the smallest kernel to build
     kw = dict(duration=30.0, initial=InitialCondition(gap_noise=0.3), check_dt=False)
     assert_same(simulate(ring, engine="numpy", **kw), simulate(ring, engine="c", **kw))
     assert list(tmp_path.glob("kernels/stk_*.so"))
