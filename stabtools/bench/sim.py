@@ -24,7 +24,7 @@ from stabtools.linear.ring import Ring, mixed_ring
 from stabtools.models.laws import DV, S, V
 from stabtools.sim.api import InitialCondition, initial_state, simulate
 
-__all__ = ["benchmark", "python_loop", "plain_loop", "record_memory", "yardstick", "yardstick_c"]
+__all__ = ["benchmark", "python_loop", "plain_loop", "record_memory", "yardstick", "yardstick_c", "yardstick_cvec"]
 
 
 def _math_law(model):
@@ -223,6 +223,52 @@ void yard(double *X, double *V, const uint8_t *acc, double *a, int64_t nb, int64
 """
 
 
+#: The same ring, laws and update as :data:`_YARD_C`, written for the vectoriser and the cache: vehicle 0 peeled
+#: off the gap loop, both laws computed for every vehicle and one kept by a select, no branch in any loop, the
+#: constant divisions as multiplications by reciprocals (one division per vehicle-step), each ring through all
+#: its steps before the next (the shape of the generated kernel, without its statistics,
+#: collision, TTC, clamp counts and recording).
+_YARD_CVEC = r"""
+#include <math.h>
+#include <stdint.h>
+void yard(double *X, double *V, const uint8_t *acc, double *a, int64_t nb, int64_t m, double length, double lv,
+          int64_t steps, double dt, double v_max, const double *par)
+{
+    const double v0 = par[0], T = par[1], s0 = par[2], a_max = par[3], b_max = par[4], k1 = par[5], k2 = par[6],
+                 eta = par[7], tau = par[8];
+    const double inv_sq = 1.0 / (2.0 * sqrt(a_max * b_max)), inv_v0 = 1.0 / v0;  /* one division left */
+    double s[m], dv[m];
+    for (int64_t b = 0; b < nb; b++) {  /* rings are independent: each runs all its steps while in cache */
+        double *restrict Xb = X + b * m, *restrict Vb = V + b * m;
+        for (int64_t step = 0; step < steps; step++) {
+            s[0] = Xb[m - 1] - Xb[0] - lv + length;
+            dv[0] = Vb[m - 1] - Vb[0];
+            for (int64_t i = 1; i < m; i++) {
+                s[i] = Xb[i - 1] - Xb[i] - lv;
+                dv[i] = Vb[i - 1] - Vb[i];
+            }
+            for (int64_t i = 0; i < m; i++) {
+                const double vi = Vb[i];
+                const double x = vi * T - vi * dv[i] * inv_sq;
+                const double ss = s0 + (x > 0.0 ? x : 0.0);
+                const double r = vi * inv_v0;
+                const double r2 = r * r;
+                const double q = ss / s[i];
+                const double idm = a_max * (1.0 - r2 * r2 - q * q);
+                const double ovrv = k1 * (s[i] - eta - tau * vi) + k2 * dv[i];
+                a[i] = acc[i] ? ovrv : idm;
+            }
+            for (int64_t i = 0; i < m; i++) {
+                Xb[i] += Vb[i] * dt;
+                const double w = Vb[i] + a[i] * dt;
+                Vb[i] = w < 0.0 ? 0.0 : (w > v_max ? v_max : w);
+            }
+        }
+    }
+}
+"""
+
+
 def yardstick_c(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_every: int = 5,
                 duration: float = 300.0, dt: float = 0.1, v_max: float = 30.0) -> dict:
     """The :func:`yardstick` ring loop written in C (:data:`_YARD_C`), compiled like the C kernel.
@@ -254,11 +300,53 @@ def yardstick_c(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_ev
     stabtools.sim.kernel.KernelUnavailable
         If no C compiler is available or the compile fails.
     """
+    return _yardstick_c(_YARD_C, "sim.yardstick_c", rings, n, length, acc_every, duration, dt, v_max)
+
+
+def yardstick_cvec(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_every: int = 5,
+                   duration: float = 300.0, dt: float = 0.1, v_max: float = 30.0) -> dict:
+    """The yardstick ring written for the vectoriser (:data:`_YARD_CVEC`: no branch in any loop), compiled like
+    the C kernel: the tightest hand-written bound of the three on what this machine does with this ring.
+
+    Parameters
+    ----------
+    rings, n : int
+        Rings and vehicles per ring.
+    length : float
+        Ring length [m].
+    acc_every : int
+        Every ``acc_every``-th vehicle is an ACC.
+    duration, dt : float
+        Horizon and time step [s].
+    v_max : float
+        Speed limit [m/s].
+
+    Returns
+    -------
+    dict
+        ``sim.yardstick_cvec.cpu_vehicle_steps_per_s`` and ``sim.yardstick_cvec.vehicle_steps_per_s`` (wall),
+        best of 3.
+
+    Raises
+    ------
+    stabtools.sim.kernel.KernelUnavailable
+        If no C compiler is available or the compile fails.
+    """
+    return _yardstick_c(_YARD_CVEC, "sim.yardstick_cvec", rings, n, length, acc_every, duration, dt, v_max)
+
+
+def _yardstick_c(source, name, rings, n, length, acc_every, duration, dt, v_max) -> dict:
+    return _time_yardstick(name, _c_yard(source), rings, n, length, acc_every, duration, dt, v_max)
+
+
+def _c_yard(source):
+    """``yard(X, V, acc, a, nb, m, length, lv, steps, dt, v_max)`` of a C yardstick source (built and loaded with
+    the C kernel's compiler, flags and cache)."""
     import ctypes
 
     from stabtools.sim.ckernel import c_library
 
-    fn = c_library(_YARD_C, prefix="yard").yard
+    fn = c_library(source, prefix="yard").yard
     fn.restype = None
     i64, dbl, ptr = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
     fn.argtypes = [ptr, ptr, ptr, ptr, i64, i64, dbl, dbl, i64, dbl, dbl, ptr]
@@ -269,7 +357,7 @@ def yardstick_c(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_ev
         fn(X.ctypes.data, V.ctypes.data, acc8.ctypes.data, a.ctypes.data, nb, m, length, lv, steps, dt, v_max,
            par.ctypes.data)
 
-    return _time_yardstick("sim.yardstick_c", yard, rings, n, length, acc_every, duration, dt, v_max)
+    return yard
 
 
 def plain_loop(*, n: int = 40, length: float = 1400.0, acc_every: int = 5, duration: float = 60.0,
@@ -433,9 +521,10 @@ def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 3
     * ``sim.batch<B>``: ``B`` = 1, 256, 4096 attacked paper rings (40 vehicles, Type I δ = 0.06, per-ring gap
       noise seeds); ``sim.ring<m>``: one ring of ``m`` = 40, 400, 4000 vehicles (35 m per vehicle).
     * ``sim.yardstick.*`` (:func:`yardstick`, numba) and ``sim.yardstick_c.*`` (:func:`yardstick_c`, the same
-      hand-written loop in C with the C kernel's flags), 256 paper rings, same horizon;
-      ``sim.yardstick_best.cpu_vehicle_steps_per_s`` is the faster of the two (the machine's limit for this
-      loop), and ``sim.batch256.<engine>_vs_yardstick`` (CPU) the whole public call against it.
+      hand-written loop in C with the C kernel's flags) and ``sim.yardstick_cvec.*`` (:func:`yardstick_cvec`, the
+      ring written for the vectoriser), 256 paper rings, same horizon;
+      ``sim.yardstick_best.cpu_vehicle_steps_per_s`` is the fastest of them (the machine's limit for this ring),
+      and ``sim.batch256.<engine>_vs_yardstick`` (CPU) the whole public call against it.
     * ``sim.python_loop.vehicle_steps_per_s``: :func:`plain_loop`, the honest plain-Python float loop, with
       ``sim.batch256.<engine>_vs_python`` and ``sim.ring40.<engine>_vs_python`` (wall).
     * ``sim.setup.ring4000_s`` / ``sim.setup.batch4096_s``: one-step runs (setup incl. the default dt check).
@@ -489,12 +578,15 @@ def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 3
             _say("yardstick (the same loop in C)")
             out.update(yardstick_c(duration=300.0 * scale))
             yards.append(out["sim.yardstick_c.cpu_vehicle_steps_per_s"])
+            _say("yardstick (the ring in C written for the vectoriser)")
+            out.update(yardstick_cvec(duration=300.0 * scale))
+            yards.append(out["sim.yardstick_cvec.cpu_vehicle_steps_per_s"])
         if yards:
             best = out["sim.yardstick_best.cpu_vehicle_steps_per_s"] = max(yards)
             for eng in compiled:
                 out[f"sim.batch256.{eng}_vs_yardstick"] = out[f"sim.batch256.{eng}.cpu_vehicle_steps_per_s"] / best
-            _say(f"yardstick (faster of numba/C) {best:.3g} veh-steps/s CPU; the kernels (whole simulate call): "
-                 + ", ".join(f"{e} {out[f'sim.batch256.{e}_vs_yardstick']:.2f}x it" for e in compiled))
+            _say(f"yardstick (fastest hand-written loop) {best:.3g} veh-steps/s CPU; the kernels (whole simulate "
+                 "call): " + ", ".join(f"{e} {out[f'sim.batch256.{e}_vs_yardstick']:.2f}x it" for e in compiled))
         _say("plain Python loop")
         py = plain_loop(n=40, duration=60.0 * scale)
         out["sim.python_loop.vehicle_steps_per_s"] = py
