@@ -24,7 +24,7 @@ from stabtools.linear.ring import Ring, mixed_ring
 from stabtools.models.laws import DV, S, V
 from stabtools.sim.api import InitialCondition, initial_state, simulate
 
-__all__ = ["benchmark", "python_loop", "plain_loop", "record_memory", "yardstick", "yardstick_c", "yardstick_cvec"]
+__all__ = ["benchmark", "python_loop", "plain_loop", "record_memory", "yardstick", "yardstick_c"]
 
 
 def _math_law(model):
@@ -270,8 +270,8 @@ void yard(double *X, double *V, const uint8_t *acc, double *a, int64_t nb, int64
 
 
 def yardstick_c(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_every: int = 5,
-                duration: float = 300.0, dt: float = 0.1, v_max: float = 30.0) -> dict:
-    """The :func:`yardstick` ring loop written in C (:data:`_YARD_C`), compiled like the C kernel.
+                duration: float = 300.0, dt: float = 0.1, v_max: float = 30.0, vectorised: bool = False) -> dict:
+    """The :func:`yardstick` ring loop written in C, compiled like the C kernel.
 
     Same compiler, flags and cache as :mod:`stabtools.sim.ckernel` (:func:`~stabtools.sim.ckernel.c_library`),
     called through :mod:`ctypes`; same state, horizon and best-of-3 timing as :func:`yardstick`.
@@ -288,54 +288,23 @@ def yardstick_c(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_ev
         Horizon and time step [s].
     v_max : float
         Speed limit [m/s].
+    vectorised : bool, default False
+        ``False``: :data:`_YARD_C`, :func:`yardstick`'s loop statement for statement.  ``True``:
+        :data:`_YARD_CVEC`, the ring written for the vectoriser and the cache (no branch in any loop), the
+        tightest hand-written bound of the three on what this machine does with this ring.
 
     Returns
     -------
     dict
-        ``sim.yardstick_c.cpu_vehicle_steps_per_s`` and ``sim.yardstick_c.vehicle_steps_per_s`` (wall), best
-        of 3.
+        ``sim.yardstick_c.*`` (``sim.yardstick_cvec.*`` when vectorised): ``cpu_vehicle_steps_per_s`` and
+        ``vehicle_steps_per_s`` (wall), best of 3.
 
     Raises
     ------
     stabtools.sim.kernel.KernelUnavailable
         If no C compiler is available or the compile fails.
     """
-    return _yardstick_c(_YARD_C, "sim.yardstick_c", rings, n, length, acc_every, duration, dt, v_max)
-
-
-def yardstick_cvec(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_every: int = 5,
-                   duration: float = 300.0, dt: float = 0.1, v_max: float = 30.0) -> dict:
-    """The yardstick ring written for the vectoriser (:data:`_YARD_CVEC`: no branch in any loop), compiled like
-    the C kernel: the tightest hand-written bound of the three on what this machine does with this ring.
-
-    Parameters
-    ----------
-    rings, n : int
-        Rings and vehicles per ring.
-    length : float
-        Ring length [m].
-    acc_every : int
-        Every ``acc_every``-th vehicle is an ACC.
-    duration, dt : float
-        Horizon and time step [s].
-    v_max : float
-        Speed limit [m/s].
-
-    Returns
-    -------
-    dict
-        ``sim.yardstick_cvec.cpu_vehicle_steps_per_s`` and ``sim.yardstick_cvec.vehicle_steps_per_s`` (wall),
-        best of 3.
-
-    Raises
-    ------
-    stabtools.sim.kernel.KernelUnavailable
-        If no C compiler is available or the compile fails.
-    """
-    return _yardstick_c(_YARD_CVEC, "sim.yardstick_cvec", rings, n, length, acc_every, duration, dt, v_max)
-
-
-def _yardstick_c(source, name, rings, n, length, acc_every, duration, dt, v_max) -> dict:
+    source, name = (_YARD_CVEC, "sim.yardstick_cvec") if vectorised else (_YARD_C, "sim.yardstick_c")
     return _time_yardstick(name, _c_yard(source), rings, n, length, acc_every, duration, dt, v_max)
 
 
@@ -521,8 +490,8 @@ def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 3
     * ``sim.batch<B>``: ``B`` = 1, 256, 4096 attacked paper rings (40 vehicles, Type I δ = 0.06, per-ring gap
       noise seeds); ``sim.ring<m>``: one ring of ``m`` = 40, 400, 4000 vehicles (35 m per vehicle).
     * ``sim.yardstick.*`` (:func:`yardstick`, numba) and ``sim.yardstick_c.*`` (:func:`yardstick_c`, the same
-      hand-written loop in C with the C kernel's flags) and ``sim.yardstick_cvec.*`` (:func:`yardstick_cvec`, the
-      ring written for the vectoriser), 256 paper rings, same horizon;
+      hand-written loop in C with the C kernel's flags) and ``sim.yardstick_cvec.*`` (:func:`yardstick_c` with
+      ``vectorised=True``, the ring written for the vectoriser), 256 paper rings, same horizon;
       ``sim.yardstick_best.cpu_vehicle_steps_per_s`` is the fastest of them (the machine's limit for this ring),
       and ``sim.batch256.<engine>_vs_yardstick`` (CPU) the whole public call against it.
     * ``sim.python_loop.vehicle_steps_per_s``: :func:`plain_loop`, the honest plain-Python float loop, with
@@ -579,7 +548,7 @@ def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 3
             out.update(yardstick_c(duration=300.0 * scale))
             yards.append(out["sim.yardstick_c.cpu_vehicle_steps_per_s"])
             _say("yardstick (the ring in C written for the vectoriser)")
-            out.update(yardstick_cvec(duration=300.0 * scale))
+            out.update(yardstick_c(duration=300.0 * scale, vectorised=True))
             yards.append(out["sim.yardstick_cvec.cpu_vehicle_steps_per_s"])
         if yards:
             best = out["sim.yardstick_best.cpu_vehicle_steps_per_s"] = max(yards)

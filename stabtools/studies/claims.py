@@ -257,15 +257,14 @@ def _run(rings, engine: str | None, **kw):
     after all (e.g. the compiler fails on this law), the next of C, numba, numpy."""
     if engine is not None:
         return simulate(rings, engine=engine, **kw)
-    first = compiled_engine()
     order = ("c", "numba", "numpy")
-    for name in order[order.index(first):]:
+    for name in order[order.index(compiled_engine()):-1]:
         try:
             return simulate(rings, engine=name, **kw)
         except ParameterError as exc:
-            if name == "numpy" or not str(exc).startswith(f"engine='{name}' cannot run"):
+            if not str(exc).startswith(f"engine='{name}' cannot run"):
                 raise
-    raise AssertionError("unreachable")  # pragma: no cover - numpy either runs or raises
+    return simulate(rings, engine="numpy", **kw)
 
 
 def long_horizon_evidence(
