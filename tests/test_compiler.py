@@ -10,40 +10,42 @@ from stabtools.models.laws import DV, S, V, idm
 from stabtools.sim.api import InitialCondition, simulate
 
 
-def _build(expr, params, n):
-    state = {S: np.empty(n), DV: np.empty(n), V: np.empty(n)}
-    static = {sp_sym: np.full(n, val) for sp_sym, val in params.items()}
+def _build(model, params, n):
+    state = {"s": np.empty(n), "dv": np.empty(n), "v": np.empty(n)}
+    static = {str(sym): np.full(n, val) for sym, val in params.items()}
     out = np.empty(n)
-    return compiler._compile_law(expr, state, static, {}, out), state, out
+    return compiler._compile_law(model, state, static, {}, out), state, out
 
 
 def test_rebound_program_computes_on_its_own_buffers(monkeypatch):
     built = []
     init = compiler._Program.__init__
     monkeypatch.setattr(compiler._Program, "__init__", lambda self, *a: (built.append(1), init(self, *a))[1])
+    load = compiler._from_data  # a program loaded from the on-disk cache counts as built too
+    monkeypatch.setattr(compiler, "_from_data", lambda *a: (built.append(1), load(*a))[1])
     model = idm()
     params = {sym: model.resolve()[str(sym)] for sym in model.expr.free_symbols if str(sym) in model.param_names}
     compiler._BUILT.clear()
-    first, st1, out1 = _build(model.expr, params, 7)
+    first, st1, out1 = _build(model, params, 7)
     n_built = len(built)
     assert n_built >= 1 and len(compiler._BUILT) == 1
-    second, st2, out2 = _build(model.expr, params, 7)
+    second, st2, out2 = _build(model, params, 7)
     assert len(built) == n_built  # the second program was rebound, not built
     assert second is not first and len(second.ops) == len(first.ops)
     assert not any(b1 is b2 for b1, b2 in zip(first._owned, second._owned, strict=True))
     rng = np.random.default_rng(0)
     for st in (st1, st2):
-        st[S][:] = rng.uniform(5.0, 40.0, 7)
-        st[DV][:] = rng.uniform(-2.0, 2.0, 7)
-        st[V][:] = rng.uniform(0.0, 25.0, 7)
+        st["s"][:] = rng.uniform(5.0, 40.0, 7)
+        st["dv"][:] = rng.uniform(-2.0, 2.0, 7)
+        st["v"][:] = rng.uniform(0.0, 25.0, 7)
     first.run()
     second.run()
     # independent reference: the law itself, lambdified by sympy, at each program's own state
     import sympy as sp
 
     f = sp.lambdify((S, DV, V), model.expr.subs(params), "numpy")
-    np.testing.assert_allclose(out1, f(st1[S], st1[DV], st1[V]), rtol=1e-13)
-    np.testing.assert_allclose(out2, f(st2[S], st2[DV], st2[V]), rtol=1e-13)
+    np.testing.assert_allclose(out1, f(st1["s"], st1["dv"], st1["v"]), rtol=1e-13)
+    np.testing.assert_allclose(out2, f(st2["s"], st2["dv"], st2["v"]), rtol=1e-13)
     assert not np.array_equal(out1, out2)  # different states, different answers: no shared buffer
 
 

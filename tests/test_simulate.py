@@ -176,13 +176,11 @@ def test_compiled_law_equals_lambdified_law(model):
     rng = np.random.default_rng(3)
     n = 64
     s, dv, v = rng.uniform(1, 60, n), rng.uniform(-5, 5, n), rng.uniform(0, 30, n)
-    static = {p.symbol: np.full(n, p.default) * (1 + 0.05 * rng.random(n) * (p.name != "exponent"))
+    static = {p.name: np.full(n, p.default) * (1 + 0.05 * rng.random(n) * (p.name != "exponent"))
               for p in model.params}
-    from stabtools.models.laws import DV
-
     out = np.empty(n)
-    _compile_law(model.expr, {S: s, DV: dv, V: v}, static, {}, out).run()
-    ref = model.compiled.f(s, dv, v, *(static[p.symbol] for p in model.params))
+    _compile_law(model, {"s": s, "dv": dv, "v": v}, static, {}, out).run()
+    ref = model.compiled.f(s, dv, v, *(static[p.name] for p in model.params))
     np.testing.assert_allclose(out, ref, rtol=1e-13, atol=1e-13)
 
 

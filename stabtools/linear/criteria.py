@@ -13,8 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
+
+from stabtools.core.lazy import sympy as sp
 
 __all__ = [
     "lambda2",

@@ -13,13 +13,13 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 
 from stabtools.core.errors import EquilibriumError
+from stabtools.core.lazy import sympy as sp
 from stabtools.core.roots import bisect
-from stabtools.models.laws import DV, CarFollowingModel, S, V
+from stabtools.models.laws import CarFollowingModel, state_symbols
 
-__all__ = ["equilibrium_gap", "equilibrium_speed", "closed_form_gap", "closed_form_speed"]
+__all__ = ["equilibrium_gap", "equilibrium_speed", "closed_form_gap", "closed_form_speed", "numeric_gap"]
 
 #: Largest gap searched by the numeric root finder [m].
 MAX_GAP = 1.0e5
@@ -53,7 +53,7 @@ def _select_branch(model: CarFollowingModel, solutions, var: sp.Symbol, other: s
             if not (np.isfinite(val) and abs(val.imag) < 1e-9 and val.real > 0):
                 residual_ok = False
                 break
-            res = model.compiled.f0(val.real, x, *defaults.values()) if var is S else model.compiled.f0(
+            res = model.compiled.f0(val.real, x, *defaults.values()) if var is state_symbols()[0] else model.compiled.f0(
                 x, val.real, *defaults.values())
             if not abs(res) < 1e-8:
                 residual_ok = False
@@ -92,6 +92,7 @@ def _try_solve(f0: sp.Expr, var: sp.Symbol, max_degree: int = 4, simplify: bool 
 
 @lru_cache(maxsize=256)
 def _closed_gap(model: CarFollowingModel) -> _ClosedForm:
+    S, DV, V = state_symbols()
     f0 = model.expr.subs(DV, 0)
     sols = _try_solve(f0, S, simplify=False)
     vmax = _speed_bound_default(model)
@@ -101,6 +102,7 @@ def _closed_gap(model: CarFollowingModel) -> _ClosedForm:
 
 @lru_cache(maxsize=256)
 def _closed_speed(model: CarFollowingModel) -> _ClosedForm:
+    S, DV, V = state_symbols()
     f0 = model.expr.subs(DV, 0)
     sols = _try_solve(f0, V, max_degree=2)
     # probe gaps where the closed-form gap says the equilibrium speed is moderate
@@ -204,13 +206,7 @@ def equilibrium_gap(model: CarFollowingModel, speed, params: Mapping | None = No
                 np.broadcast(v, *args).shape)
             s = np.where(np.isfinite(s) & (s > 0), s, np.nan)
         else:
-            f0 = model.compiled.f0  # looked up once: the cache key (the model's symbols) is rebuilt per access
-
-            def residual(x):
-                return f0(x, v, *args)
-
-            shape = np.broadcast(v, *[np.asarray(a) for a in args]).shape
-            s = bisect(residual, np.full(shape, 1e-9), np.full(shape, MAX_GAP), steps=_BISECTION_STEPS)
+            s = numeric_gap(model.compiled.f0, v, args)
     s = np.where(bad_speed, np.nan, s)
     if strict and np.any(np.isnan(s)):
         bad = np.asarray(v * np.ones_like(s))[np.isnan(s)].flat[0]
@@ -222,6 +218,29 @@ def equilibrium_gap(model: CarFollowingModel, speed, params: Mapping | None = No
             bound = f" (f(s, 0, v) has no sign change for gaps in the bracket [{1e-9:g}, {MAX_GAP:g}] m)"
         raise EquilibriumError(f"no equilibrium gap for model {model.name} at speed {bad:g} m/s{bound}")
     return s.item() if s.ndim == 0 else s
+
+
+def numeric_gap(f0: Callable, speed, args: tuple) -> np.ndarray:
+    """The root in ``s`` of ``f0(s, speed, *args) = 0`` by bisection on ``[1e-9, MAX_GAP]`` m (NaN where the
+    bracket holds no sign change): the numeric branch of :func:`equilibrium_gap`.
+
+    Parameters
+    ----------
+    f0 : callable
+        ``f(s, 0, v; params)`` [m/s²] (e.g. :attr:`CompiledModel.f0`), broadcasting.
+    speed : ndarray
+        Speeds ``v`` [m/s].
+    args : tuple
+        Parameter values in model order (scalars or arrays broadcasting with ``speed``).
+
+    Returns
+    -------
+    ndarray
+        Gaps [m], shape ``broadcast(speed, *args)``.
+    """
+    shape = np.broadcast(speed, *[np.asarray(a) for a in args]).shape
+    return bisect(lambda x: f0(x, speed, *args), np.full(shape, 1e-9), np.full(shape, MAX_GAP),
+                  steps=_BISECTION_STEPS)
 
 
 def equilibrium_speed(model: CarFollowingModel, gap, params: Mapping | None = None, *, strict: bool = True):

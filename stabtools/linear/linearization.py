@@ -6,11 +6,11 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import sympy as sp
 
 from stabtools.core.display import html_table
 from stabtools.core.errors import ParameterError
 from stabtools.core.jsonio import jsonable
+from stabtools.core.lazy import sympy as sp
 from stabtools.linear.criteria import RDCResult, lambda2, rational_driving
 from stabtools.linear.equilibrium import equilibrium_gap, equilibrium_speed
 from stabtools.models.laws import CarFollowingModel

@@ -10,11 +10,12 @@ linearisation, λ2, ``G(s)`` and the ring work on it unchanged.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 
 from stabtools.core.deprecation import renamed_keywords
 from stabtools.core.errors import ParameterError
-from stabtools.models.laws import DV, CarFollowingModel, Param, S, V
+from stabtools.models.laws import CarFollowingModel, LawRecipe, Param, state_symbols
 
 __all__ = ["ATTACKS", "type1", "type2", "combined", "attack_model", "ensure_attacked", "DELTA", "DELTA1", "DELTA2"]
 
@@ -29,13 +30,30 @@ DELTA2 = Param("delta2", 0.0, "", "Type II relative-speed falsification factor (
 ATTACKS = ("type1", "type2", "combined")
 
 
-def _extend(model: CarFollowingModel, expr, extra: tuple[Param, ...], kind: str, defaults) -> CarFollowingModel:
+def _attacked(kind: str, f):
+    """The law ``f`` (a sympy expression) under the attack ``kind`` (eq. 2.8, 2.10, Remark 4.1)."""
+    S, DV, V = state_symbols()
+    if kind != "type1":
+        f = f.subs({S: S * (1 + DELTA1.symbol), DV: DV * (1 + DELTA2.symbol)}, simultaneous=True)
+    return f + DELTA.symbol * V if kind in ("type1", "combined") else f
+
+
+def _attacked_recipe(base: LawRecipe, kind: str, model: CarFollowingModel):
+    # the clean law from the attacked model's own records (the clean parameters come first, same symbols)
+    return _attacked(kind, base.build(model))
+
+
+def _extend(model: CarFollowingModel, extra: tuple[Param, ...], kind: str, defaults) -> CarFollowingModel:
     if model.attack is not None:
         raise ParameterError(f"model {model.name} is already attacked ({model.attack})")
     clash = {p.name for p in extra} & set(model.param_names)
     if clash:
         raise ParameterError(f"model {model.name} already has parameter(s) {', '.join(sorted(clash))}")
-    attacked = replace(model, name=f"{model.name}+{kind}", expr=expr, params=model.params + extra, attack=kind,
+    if isinstance(model.law, LawRecipe):  # stays a recipe: built (and sympy imported) on first use
+        law = LawRecipe((kind, model.law.key), functools.partial(_attacked_recipe, model.law, kind))
+    else:
+        law = _attacked(kind, model.expr)
+    attacked = replace(model, name=f"{model.name}+{kind}", law=law, params=model.params + extra, attack=kind,
                        description=f"{model.description} under {kind} attack")
     return attacked.with_defaults(**defaults) if defaults else attacked
 
@@ -64,7 +82,7 @@ def type1(model: CarFollowingModel, **defaults: float) -> CarFollowingModel:
     >>> [round(b, 3) for b in linearize(attacked, 15.0, params={"delta": 0.06}).beta]
     [0.05, 0.1, -0.065]
     """
-    return _extend(model, model.expr + DELTA.symbol * V, (DELTA,), "type1", defaults)
+    return _extend(model, (DELTA,), "type1", defaults)
 
 
 def type2(model: CarFollowingModel, **defaults: float) -> CarFollowingModel:
@@ -88,8 +106,7 @@ def type2(model: CarFollowingModel, **defaults: float) -> CarFollowingModel:
     >>> type2(ovrv()).expr
     dv*k2*(delta2 + 1) + k1*(-eta + s*(delta1 + 1) - tau*v)
     """
-    expr = model.expr.subs({S: S * (1 + DELTA1.symbol), DV: DV * (1 + DELTA2.symbol)}, simultaneous=True)
-    return _extend(model, expr, (DELTA1, DELTA2), "type2", defaults)
+    return _extend(model, (DELTA1, DELTA2), "type2", defaults)
 
 
 def combined(model: CarFollowingModel, **defaults: float) -> CarFollowingModel:
@@ -106,8 +123,7 @@ def combined(model: CarFollowingModel, **defaults: float) -> CarFollowingModel:
     -------
     CarFollowingModel
     """
-    expr = model.expr.subs({S: S * (1 + DELTA1.symbol), DV: DV * (1 + DELTA2.symbol)}, simultaneous=True)
-    return _extend(model, expr + DELTA.symbol * V, (DELTA, DELTA1, DELTA2), "combined", defaults)
+    return _extend(model, (DELTA, DELTA1, DELTA2), "combined", defaults)
 
 
 _TRANSFORMS = {"type1": type1, "type2": type2, "combined": combined}

@@ -24,9 +24,9 @@ from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 
 from stabtools.core.errors import ModelError, ParameterError
+from stabtools.core.lazy import sympy as sp
 
 __all__ = [
     "S",
@@ -34,16 +34,36 @@ __all__ = [
     "V",
     "STATE_NAMES",
     "Param",
+    "LawRecipe",
     "CarFollowingModel",
+    "state_symbols",
 ]
 
-#: Bumper-to-bumper gap [m].
-S = sp.Symbol("s", positive=True)
-#: Relative speed ``v_leader - v`` [m/s] (eq. 2.3).
-DV = sp.Symbol("dv", real=True)
-#: Own speed [m/s].
-V = sp.Symbol("v", nonnegative=True)
 STATE_NAMES = ("s", "dv", "v")
+
+
+def state_symbols() -> tuple:
+    """The state symbols ``(S, DV, V)``: bumper-to-bumper gap ``s`` [m] (positive), relative speed
+    ``dv = v_leader - v`` [m/s] (real; eq. 2.3) and own speed ``v`` [m/s] (non-negative).
+
+    Built on first use (importing sympy then) and bound as this module's globals ``S``, ``DV``, ``V``, which
+    ``from stabtools.models.carfollowing import S`` also reaches (module ``__getattr__``).
+
+    Returns
+    -------
+    tuple of sympy.Symbol
+    """
+    g = globals()
+    if "S" not in g:
+        g["S"], g["DV"], g["V"] = (sp.Symbol("s", positive=True), sp.Symbol("dv", real=True),
+                                   sp.Symbol("v", nonnegative=True))
+    return g["S"], g["DV"], g["V"]
+
+
+def __getattr__(name: str):
+    if name in ("S", "DV", "V"):
+        return state_symbols()[("S", "DV", "V").index(name)]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -152,6 +172,31 @@ def _fmt(x: float) -> str:
 
 
 @dataclass(frozen=True)
+class LawRecipe:
+    """A law given by how to build it: the sympy expression is made on first use, not at construction.
+
+    The catalog's laws and the attack transforms of them are recipes, so a model can be built, compared,
+    hashed, validated and simulated from its cached numeric artefacts (:mod:`stabtools.models.numerics`)
+    without importing sympy.
+
+    Parameters
+    ----------
+    key : tuple
+        A sympy-free identity of the law: equal keys build equal expressions from equal parameter symbols
+        (``("catalog", "idm")``, ``("type1", ("catalog", "ovrv"))``); the model's equality and hash use it.
+    build : callable
+        ``build(model) -> sympy.Expr`` in :data:`S`, :data:`DV`, :data:`V` and ``model``'s parameter symbols.
+    """
+
+    key: tuple
+    build: Callable = field(compare=False, hash=False, repr=False)
+
+
+#: Expressions built from recipes, by recipe key and parameter symbols (one build per law per process).
+_BUILT_LAWS: dict[tuple, object] = {}
+
+
+@dataclass(frozen=True)
 class CarFollowingModel:
     """An acceleration law ``f(s, dv, v; params)`` with its parameters (eq. 2.2).
 
@@ -159,8 +204,9 @@ class CarFollowingModel:
     ----------
     name : str
         Model name (``"idm"``, ``"ovrv"``, ...).
-    expr : sympy.Expr
-        Acceleration [m/s^2] in the symbols :data:`S`, :data:`DV`, :data:`V` and the parameter symbols.
+    law : sympy.Expr or LawRecipe
+        Acceleration [m/s^2] in the symbols :data:`S`, :data:`DV`, :data:`V` and the parameter symbols, or a
+        :class:`LawRecipe` that builds it on first use (read it as :attr:`expr`).
     params : tuple of Param
         Parameter records, in the order the compiled functions take them.
     length : float
@@ -175,7 +221,7 @@ class CarFollowingModel:
     """
 
     name: str
-    expr: sp.Expr
+    law: object
     params: tuple[Param, ...]
     length: float = 5.0
     description: str = ""
@@ -193,12 +239,39 @@ class CarFollowingModel:
             )
         for p in self.params:
             p.check(p.default, self.name)
-        allowed = {S, DV, V, *self.symbols}
-        extra = self.expr.free_symbols - allowed
+        if not isinstance(self.law, LawRecipe):
+            self._check_symbols(self.law)
+
+    def _check_symbols(self, expr) -> None:
+        allowed = {*state_symbols(), *self.symbols}
+        extra = expr.free_symbols - allowed
         if extra:
             raise ParameterError(
                 f"model {self.name} uses undeclared symbols: {', '.join(sorted(map(str, extra)))}"
             )
+
+    @property
+    def expr(self):
+        """The law as a sympy expression (built from the :class:`LawRecipe` on first read)."""
+        law = self.law
+        if not isinstance(law, LawRecipe):
+            return law
+        built = self.__dict__.get("_expr")
+        if built is None:
+            memo = (law.key, tuple((p.name, p.symbol) for p in self.params))
+            built = _BUILT_LAWS.get(memo)
+            if built is None:
+                built = law.build(self)
+                self._check_symbols(built)
+                _BUILT_LAWS[memo] = built
+            object.__setattr__(self, "_expr", built)
+        return built
+
+    @property
+    def law_key(self) -> tuple:
+        """A hashable identity of the law that needs no sympy: the recipe's key, else the expression."""
+        law = self.law
+        return ("recipe", law.key) if isinstance(law, LawRecipe) else ("expr", law)
 
     # -- parameters -------------------------------------------------------------------------------
     @property
@@ -281,7 +354,7 @@ class CarFollowingModel:
         """
         resolved = self.resolve(values)
         new = tuple(replace(p, default=float(resolved[p.name])) for p in self.params)
-        return replace(self, params=new)
+        return replace(self, params=new)  # the law (a recipe stays a recipe) is shared
 
     def values(self, params: Mapping[str, object] | None = None) -> tuple:
         """Parameter values in model order (what the compiled functions take).
@@ -361,6 +434,7 @@ class CompiledModel:
 def _compile(expr: sp.Expr, symbols: tuple[sp.Symbol, ...]) -> CompiledModel:
     # β1 = ∂f/∂s, β2 = ∂f/∂Δv, β3 = ∂f/∂v evaluated at Δv = 0 (eq. 3.1); still functions of (s, v) so the
     # equilibrium gap can be supplied separately.
+    S, DV, V = state_symbols()
     betas = tuple(sp.powsimp(sp.expand_power_base(sp.diff(expr, x).subs(DV, 0))) for x in (S, DV, V))
     args = (S, DV, V, *symbols)
     # the numpy module itself, not "numpy": sympy's "numpy" namespace runs `from numpy import *`, which loads

@@ -25,9 +25,8 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Mapping
 
-import sympy as sp
-
-from stabtools.models.carfollowing import DV, CarFollowingModel, Param, S, V
+from stabtools.core.lazy import sympy as sp
+from stabtools.models.carfollowing import CarFollowingModel, LawRecipe, Param, state_symbols
 
 __all__ = ["idm", "ovrv", "ovm", "fvdm", "MODELS"]
 
@@ -82,11 +81,9 @@ def idm(**defaults: float) -> CarFollowingModel:
         _positive("b", 2.0, "m/s^2", "comfortable deceleration", "Table 1"),
         _positive("exponent", 4.0, "", "acceleration exponent", "eq. 2.13"),
     )
-    v0, T, s0, a, b, d = (q.symbol for q in p)
-    s_star = s0 + sp.Max(0, V * T - V * DV / (2 * sp.sqrt(a * b)))
-    expr = a * (1 - (V / v0) ** d - (s_star / S) ** 2)
     model = CarFollowingModel(
-        "idm", expr, p, 5.0, "Intelligent Driver Model (human driver)", "Treiber et al. 2000", "v0"
+        "idm", LawRecipe(("catalog", "idm"), _idm_law), p, 5.0, "Intelligent Driver Model (human driver)",
+        "Treiber et al. 2000", "v0"
     )
     return model.with_defaults(**defaults) if defaults else model
 
@@ -121,15 +118,48 @@ def ovrv(**defaults: float) -> CarFollowingModel:
         Param("eta", 21.51, "m", "jam distance", lower=0.0, lower_inclusive=True, source="Table 1"),
         _positive("tau", 2.5, "s", "desired time gap", "Table 1"),
     )
-    k1, k2, eta, tau = (q.symbol for q in p)
-    expr = k1 * (S - eta - tau * V) + k2 * DV
-    return _with(CarFollowingModel("ovrv", expr, p, 5.0, "OVRV adaptive cruise control", "Gunter et al. 2019"),
+    return _with(CarFollowingModel("ovrv", LawRecipe(("catalog", "ovrv"), _ovrv_law), p, 5.0, "OVRV adaptive cruise control", "Gunter et al. 2019"),
                  defaults)
 
 
-def _optimal_velocity(p_vmax, p_sc, p_w):
-    vmax, sc, w = p_vmax.symbol, p_sc.symbol, p_w.symbol
+def _symbols(model: CarFollowingModel) -> dict:
+    return {p.name: p.symbol for p in model.params}
+
+
+def _idm_law(model: CarFollowingModel):
+    """``a [1 - (v/v0)^exponent - (s*/s)^2]``, ``s* = s0 + max(0, v T - v dv / (2 sqrt(a b)))`` (eq. 2.13–2.14)."""
+    S, DV, V = state_symbols()
+    q = _symbols(model)
+    v0, T, s0, a, b, d = (q[n] for n in ("v0", "T", "s0", "a", "b", "exponent"))
+    s_star = s0 + sp.Max(0, V * T - V * DV / (2 * sp.sqrt(a * b)))
+    return a * (1 - (V / v0) ** d - (s_star / S) ** 2)
+
+
+def _ovrv_law(model: CarFollowingModel):
+    """``k1 (s - eta - tau v) + k2 dv`` (eq. 2.15)."""
+    S, DV, V = state_symbols()
+    q = _symbols(model)
+    return q["k1"] * (S - q["eta"] - q["tau"] * V) + q["k2"] * DV
+
+
+def _optimal_velocity(model: CarFollowingModel):
+    S, _, _ = state_symbols()
+    q = _symbols(model)
+    vmax, sc, w = q["vmax"], q["sc"], q["w"]
     return vmax / 2 * (sp.tanh((S - sc) / w) + sp.tanh(sc / w))
+
+
+def _ovm_law(model: CarFollowingModel):
+    """``alpha (V(s) - v)`` (Bando et al. 1995)."""
+    _, _, V = state_symbols()
+    return _symbols(model)["alpha"] * (_optimal_velocity(model) - V)
+
+
+def _fvdm_law(model: CarFollowingModel):
+    """``kappa (V(s) - v) + lam dv`` (Jiang et al. 2001)."""
+    _, DV, V = state_symbols()
+    q = _symbols(model)
+    return q["kappa"] * (_optimal_velocity(model) - V) + q["lam"] * DV
 
 
 def _ov_params():
@@ -158,8 +188,7 @@ def ovm(**defaults: float) -> CarFollowingModel:
     """
     ov = _ov_params()
     p = (_positive("alpha", 0.6, "1/s", "sensitivity"), *ov)
-    expr = p[0].symbol * (_optimal_velocity(*ov) - V)
-    return _with(CarFollowingModel("ovm", expr, p, 5.0, "Bando optimal-velocity model", "Bando et al. 1995",
+    return _with(CarFollowingModel("ovm", LawRecipe(("catalog", "ovm"), _ovm_law), p, 5.0, "Bando optimal-velocity model", "Bando et al. 1995",
                                    "vmax"), defaults)
 
 
@@ -180,8 +209,7 @@ def fvdm(**defaults: float) -> CarFollowingModel:
     """
     ov = _ov_params()
     p = (_positive("kappa", 0.41, "1/s", "sensitivity"), _positive("lam", 0.2, "1/s", "relative-speed gain"), *ov)
-    expr = p[0].symbol * (_optimal_velocity(*ov) - V) + p[1].symbol * DV
-    return _with(CarFollowingModel("fvdm", expr, p, 5.0, "Full velocity difference model", "Jiang et al. 2001",
+    return _with(CarFollowingModel("fvdm", LawRecipe(("catalog", "fvdm"), _fvdm_law), p, 5.0, "Full velocity difference model", "Jiang et al. 2001",
                                    "vmax"), defaults)
 
 

@@ -24,18 +24,22 @@ from collections.abc import Mapping
 
 from stabtools.core.errors import ParameterError
 from stabtools.models import carfollowing, catalog
-from stabtools.models.carfollowing import DV as DV
 from stabtools.models.carfollowing import STATE_NAMES as STATE_NAMES
 from stabtools.models.carfollowing import CarFollowingModel as CarFollowingModel
+from stabtools.models.carfollowing import LawRecipe as LawRecipe
 from stabtools.models.carfollowing import Param as Param
-from stabtools.models.carfollowing import S as S
-from stabtools.models.carfollowing import V as V
+from stabtools.models.carfollowing import state_symbols as state_symbols
 from stabtools.models.catalog import MODELS as MODELS
 from stabtools.models.catalog import fvdm as fvdm
 from stabtools.models.catalog import idm as idm
 from stabtools.models.catalog import ovm as ovm
 from stabtools.models.catalog import ovrv as ovrv
-from stabtools.models.expr import ALLOWED_FUNCTIONS, names_in, parse_expression
+
+# the state symbols S, DV, V, made (with sympy) on first use: carfollowing.state_symbols
+def __getattr__(name: str):
+    if name in ("S", "DV", "V"):
+        return getattr(carfollowing, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [*carfollowing.__all__, *catalog.__all__, "custom_model", "get_model"]
 
@@ -91,6 +95,9 @@ def custom_model(
     >>> round(linearize(acc, 15.0).lambda2, 4)
     0.76
     """
+    from stabtools.models.expr import ALLOWED_FUNCTIONS, names_in, parse_expression  # sympy: loaded on use
+
+    S, DV, V = state_symbols()
     domains = dict(domains or {})
     units = dict(units or {})
     records = []

@@ -1,10 +1,14 @@
 """A sympy car-following law compiled into in-place numpy ufunc calls on preallocated buffers.
 
 Owns :class:`_Program` (the law as a list of ``(ufunc, args, out)`` calls, parameter-only sub-expressions
-folded before the time loop), :func:`_compile_law` and :func:`_exponent_params`.  This is the numpy engine's
+folded before the time loop) and :func:`_compile_law`.  This is the numpy engine's
 law evaluation (the reference); the compiled numba kernel is generated separately (:mod:`stabtools.sim.kernel`).
 
-May import: ``stabtools.models`` (layer ``sim``; nothing else of ``sim``).
+Programs of the catalog's laws (recipes) with uniform parameters are also kept on disk as data (ops by ufunc
+name, operands by reference; :func:`_to_data`), so a warm process builds them without sympy.
+
+May import: ``stabtools.core``, ``stabtools.models``, ``stabtools.linear.numerics`` (layer ``sim``; nothing
+else of ``sim``).
 """
 
 from __future__ import annotations
@@ -13,14 +17,18 @@ from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 
-from stabtools.models.laws import CarFollowingModel
+from stabtools.core.diskcache import read_record, write_record
+from stabtools.core.lazy import sympy as sp
+from stabtools.linear.numerics import _disk_key as _law_disk_key
+from stabtools.models.laws import CarFollowingModel, LawRecipe, state_symbols
 
-_UNARY = {
-    sp.exp: np.exp, sp.log: np.log, sp.tanh: np.tanh, sp.sinh: np.sinh, sp.cosh: np.cosh, sp.sin: np.sin,
-    sp.cos: np.cos, sp.tan: np.tan, sp.atan: np.arctan, sp.Abs: np.absolute,
-}
+
+@lru_cache(maxsize=1)
+def _unary() -> dict:
+    """sympy function -> numpy ufunc of the one-argument functions with a dedicated ufunc path."""
+    return {sp.exp: np.exp, sp.log: np.log, sp.tanh: np.tanh, sp.sinh: np.sinh, sp.cosh: np.cosh,
+            sp.sin: np.sin, sp.cos: np.cos, sp.tan: np.tan, sp.atan: np.arctan, sp.Abs: np.absolute}
 
 
 @lru_cache(maxsize=1024)
@@ -153,8 +161,9 @@ class _Program:
             for r in refs[2:]:
                 self.ops.append((func, (acc[1], r[1]), acc[1]))
             return acc
-        if expr.func in _UNARY:
-            return self._emit(_UNARY[expr.func], [self._node(expr.args[0])])
+        unary = _unary()
+        if expr.func in unary:
+            return self._emit(unary[expr.func], [self._node(expr.args[0])])
         if isinstance(expr, sp.Heaviside):
             h0 = self._const(expr.args[1]) if len(expr.args) > 1 else ("c", np.array(0.5))
             return self._emit(np.heaviside, [self._node(expr.args[0]), h0])
@@ -295,33 +304,111 @@ _WINNER: dict[tuple, int] = {}
 _BUILT: dict[tuple, _Program] = {}
 _REUSE_MAX_VEHICLES = 4096
 
+#: Version of the stored program layout (:meth:`_Program.to_data`).
+PROGRAM_FORMAT = 1
+#: ufuncs a stored program may call, by name (``copy``: :func:`_copy`).
+_FUNCS: dict[str, object] = {
+    **{n: getattr(np, n) for n in ("add", "subtract", "multiply", "divide", "power", "maximum", "minimum",
+                                   "heaviside", "negative", "sqrt", "absolute", "exp", "log", "tanh", "sinh",
+                                   "cosh", "sin", "cos", "tan", "arctan")},
+    "copy": _copy,
+}
+_FUNC_NAMES = {id(f): n for n, f in _FUNCS.items()}
 
-def _compile_law(expr, state, static, dynamic, out) -> _Program:
-    """The cheaper (fewer per-step operations) of ``expr`` and ``factor_terms(expr)``; same law."""
-    candidates = tuple(dict.fromkeys((expr, _factored(expr))))
+
+def _to_data(prog: _Program) -> dict | None:
+    """The program as JSON-ready data: ops by ufunc name, operands as references (state, scheduled parameter,
+    own buffer, output, constant table); ``None`` if it holds a lambdified fallback or a per-vehicle constant."""
+    ref: dict[int, list] = {id(arr): ["s", name] for name, arr in prog.state.items()}
+    ref.update({id(arr): ["y", name] for name, arr in prog.dynamic.items()})
+    ref.update({id(b): ["b", j] for j, b in enumerate(prog._owned)})
+    ref[id(prog.out)] = ["o"]
+    consts: list[float] = []
+    ops = []
+    for func, args, dst in prog.ops:
+        name = _FUNC_NAMES.get(id(func))
+        if name is None or id(dst) not in ref:
+            return None
+        enc = []
+        for a in args:
+            r = ref.get(id(a))
+            if r is None:
+                if not (isinstance(a, np.ndarray) and a.ndim == 0 and np.isfinite(a)):
+                    return None
+                r = ref[id(a)] = ["k", len(consts)]
+                consts.append(float(a))
+            enc.append(r)
+        ops.append([name, enc, ref[id(dst)]])
+    return {"format": PROGRAM_FORMAT, "owned": len(prog._owned), "consts": consts, "ops": ops}
+
+
+def _from_data(data: dict, state, static, dynamic, out) -> _Program:
+    """A :class:`_Program` from :func:`_to_data`'s output on the given buffers (``KeyError``/``ValueError``/
+    ``TypeError``/``IndexError`` for a damaged record)."""
+    if data["format"] != PROGRAM_FORMAT:
+        raise ValueError("program format")
+    n = out.shape[0]
+    owned = [np.empty(n) for _ in range(int(data["owned"]))]
+    consts = [np.array(float(c)) for c in data["consts"]]
+
+    def deref(r):
+        tag = r[0]
+        if tag == "s":
+            return state[r[1]]
+        if tag == "y":
+            return dynamic[r[1]]
+        if tag == "b":
+            return owned[r[1]]
+        if tag == "k":
+            return consts[r[1]]
+        if tag == "o" and len(r) == 1:
+            return out
+        raise ValueError(f"operand {r!r}")
+
+    prog = object.__new__(_Program)
+    prog.n, prog.out, prog.state, prog.static, prog.dynamic = n, out, state, static, dynamic
+    prog.varying = set(state) | set(dynamic)
+    prog.ops = [(_FUNCS[f], tuple(deref(a) for a in args), deref(dst)) for f, args, dst in data["ops"]]
+    prog._memo = {}
+    prog._owned = owned
+    return prog
+
+
+def _compile_law(model: CarFollowingModel, state, static, dynamic, out) -> _Program:
+    """The law of ``model`` as a program on the group's buffers, by name: ``state`` ``{"s", "dv", "v"}`` views,
+    ``static`` per-vehicle parameter values, ``dynamic`` scheduled parameter buffers, ``out`` the accelerations.
+
+    The cheaper (fewer per-step operations) of ``expr`` and ``factor_terms(expr)``; same law.  Reused from
+    memory (same law, values and size), else, for a recipe law whose parameters are uniform over the group,
+    loaded from the on-disk cache (``programs/``, keyed as :mod:`stabtools.linear.numerics` keys a law, plus
+    the values), else built from sympy (and stored).
+    """
     uniform = []
-    for sym, vals in static.items():
+    for name, vals in static.items():
         arr = np.asarray(vals, dtype=float)
         flat = arr.reshape(-1)
         same = flat.size and np.all(flat == flat[0])
-        uniform.append((sym.name, float(flat[0]) if same else np.ascontiguousarray(flat).tobytes()))
-    key = (expr, tuple(sorted(uniform, key=lambda u: u[0])), tuple(sorted(s.name for s in dynamic)),
-           tuple(sorted(s.name for s in state)))
+        uniform.append((name, float(flat[0]) if same else np.ascontiguousarray(flat).tobytes()))
+    uniform.sort(key=lambda u: u[0])
+    key = (model.law_key, model.params, tuple(uniform), tuple(sorted(dynamic)), tuple(sorted(state)))
     small = out.shape[0] <= _REUSE_MAX_VEHICLES
     built = _BUILT.get((key, out.shape[0])) if small else None
     if built is not None and built.state.keys() == state.keys() and built.dynamic.keys() == dynamic.keys():
         return built._rebound(state, static, dynamic, out)
-    hit = _WINNER.get(key)
-    if hit is not None:
-        best = _Program(candidates[hit], state, static, dynamic, out)
-    else:
-        best, won = None, 0
-        for j, candidate in enumerate(candidates):
-            prog = _Program(candidate, state, static, dynamic, out)
-            if best is None or len(prog.ops) < len(best.ops):
-                best, won = prog, j
-        if len(_WINNER) < 4096:
-            _WINNER[key] = won
+    best = None
+    disk = _disk_key(model, key) if all(type(u[1]) is float for u in uniform) else None
+    if disk is not None:
+        record = read_record("programs", disk)
+        if record is not None:
+            try:
+                best = _from_data(record, state, static, dynamic, out)
+            except (KeyError, ValueError, TypeError, IndexError):
+                best = None
+    if best is None:
+        best = _build(model, key, state, static, dynamic, out)
+        data = _to_data(best) if disk is not None else None
+        if data is not None:
+            write_record("programs", disk, data)
     if small:
         if len(_BUILT) >= 512:
             _BUILT.pop(next(iter(_BUILT)))
@@ -329,12 +416,38 @@ def _compile_law(expr, state, static, dynamic, out) -> _Program:
     return best
 
 
-@lru_cache(maxsize=1024)
-def _exponent_params(model: CarFollowingModel) -> tuple[str, ...]:
-    """Parameters that appear in an exponent: part of the group key, so each group has one value of each
-    (once per model: a walk of the whole sympy tree)."""
-    names = set()
-    for node in sp.preorder_traversal(model.expr):
-        if isinstance(node, sp.Pow):
-            names |= {str(s) for s in node.exp.free_symbols}
-    return tuple(n for n in model.param_names if n in names)
+def _disk_key(model: CarFollowingModel, key: tuple) -> str | None:
+    """The on-disk key of a program of a recipe law (``None`` for a law given as an expression)."""
+    if not isinstance(model.law, LawRecipe):
+        return None
+    import hashlib
+    import json
+
+    law = _law_disk_key(model)
+    text = json.dumps([PROGRAM_FORMAT, law, list(key[2]), list(key[3]), list(key[4])], allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _build(model, key, state, static, dynamic, out) -> _Program:
+    """Walk the sympy law (both candidates the first time) on symbol-keyed buffers; the program keyed by name."""
+    S, DV, V = state_symbols()
+    sym = {"s": S, "dv": DV, "v": V}
+    psym = {p.name: p.symbol for p in model.params}
+    expr = model.expr
+    candidates = tuple(dict.fromkeys((expr, _factored(expr))))
+    args = ({sym[n]: a for n, a in state.items()}, {psym[n]: a for n, a in static.items()},
+            {psym[n]: a for n, a in dynamic.items()}, out)
+    hit = _WINNER.get(key)
+    if hit is not None:
+        best = _Program(candidates[hit], *args)
+    else:
+        best, won = None, 0
+        for j, candidate in enumerate(candidates):
+            prog = _Program(candidate, *args)
+            if best is None or len(prog.ops) < len(best.ops):
+                best, won = prog, j
+        if len(_WINNER) < 4096:
+            _WINNER[key] = won
+    best.state, best.static, best.dynamic = state, static, dynamic  # by name from here on
+    best.varying = set(state) | set(dynamic)
+    return best

@@ -25,8 +25,9 @@ import numpy as np
 
 from stabtools.core.errors import ParameterError, SimulationError
 from stabtools.linear.ring import ATTACKED
-from stabtools.models.laws import DV, Param, S, V
-from stabtools.sim.compiler import _compile_law, _exponent_params, _Program
+from stabtools.linear.numerics import law_numerics
+from stabtools.models.laws import Param
+from stabtools.sim.compiler import _compile_law, _Program
 from stabtools.sim.energy import EnergyResult
 from stabtools.sim.initial import _batch_table
 from stabtools.sim.results import Collision, SimulationResult, SimulationStats
@@ -149,14 +150,14 @@ class _Engine:
         cls_group = np.empty(len(tb.reps), dtype=np.intp)
         for k, veh in enumerate(tb.reps):
             mod = veh.model
-            lkey = (mod.expr, mod.param_names, mod.attack is not None)
+            lkey = (mod.law_key, mod.param_names, mod.attack is not None)
             hit = laws.get(lkey)
             if hit is None:
                 dyn = tuple(sorted(p for p in scheduled if p in mod.param_names and mod.attack is not None))
-                expo_names = _exponent_params(mod)
+                expo_names = law_numerics(mod).exponent_params
                 if set(dyn) & set(expo_names):
                     raise ParameterError(f"cannot schedule '{dyn[0]}': it is an exponent of model {mod.name}")
-                hit = laws[lkey] = ((mod.expr, mod.symbols), expo_names, dyn)
+                hit = laws[lkey] = (lkey[:2], expo_names, dyn)
             law, expo_names, dyn = hit
             key = (law, tuple(float(veh.params[p]) for p in expo_names), dyn)
             cls_group[k] = gkeys.setdefault(key, len(gkeys))
@@ -206,18 +207,18 @@ class _Engine:
             mem_cls = vcls[order[sl]]  # class of each member, in slot order
             mod = tb.reps[int(mem_cls[0])].model  # the model of the group's first vehicle
             ucls, which = np.unique(mem_cls, return_inverse=True)
-            state = {S: self.s[sl], DV: self.dv[sl], V: self.v[sl]}
+            state = {"s": self.s[sl], "dv": self.dv[sl], "v": self.v[sl]}
             static, dynamic = {}, {}
             for p in mod.params:
                 vals = np.array([tb.reps[c].params[p.name] for c in ucls.tolist()], dtype=float)[which]
                 if p.name in key[2]:
                     buf = vals.copy()
-                    dynamic[p.symbol] = buf
+                    dynamic[p.name] = buf
                     self.targets[p.name].append((buf, order[sl], vals, p))
                 else:
-                    static[p.symbol] = vals
+                    static[p.name] = vals
             with np.errstate(all="ignore"):
-                self.programs.append(_compile_law(mod.expr, state, static, dynamic, self.a[sl]))
+                self.programs.append(_compile_law(mod, state, static, dynamic, self.a[sl]))
 
     # ---------------------------------------------------------------------------------------------
     def _apply_schedules(self, t, step, keys):

@@ -17,8 +17,8 @@ import numpy as np
 
 from stabtools.core.errors import EquilibriumError, ParameterError
 from stabtools.core.roots import bisect_replayed
-from stabtools.linear.equilibrium import _closed_gap, equilibrium_gap
-from stabtools.linear.linearization import betas
+from stabtools.linear.equilibrium import numeric_gap
+from stabtools.linear.numerics import law_numerics
 from stabtools.linear.ring import EQUILIBRIUM_RTOL, Ring, ring_jacobian
 
 __all__ = ["InitialCondition", "initial_state", "ring_equilibria", "euler_dt_bound", "ring_modes", "ring_period"]
@@ -268,7 +268,7 @@ def _batch_table(rings) -> _BatchTable:
                     mod = veh.model
                     mkey = by_model.get(id(mod))
                     if mkey is None:  # content, not identity: rings built one by one share classes
-                        mkey = by_model[id(mod)] = (mod.expr, mod.param_names, mod.max_speed_param, mod.length,
+                        mkey = by_model[id(mod)] = (mod.law_key, mod.param_names, mod.max_speed_param, mod.length,
                                                     mod.attack is not None)
                     # Vehicle.params holds every parameter in model order (CarFollowingModel.resolve)
                     key = (mkey, veh.label, tuple(veh.params.values()))
@@ -291,18 +291,26 @@ def _batch_table(rings) -> _BatchTable:
 
 def _gap_function(veh):
     """``v -> s_e(v)`` [m] of one vehicle class (NaN where none): :func:`equilibrium_gap` with ``strict=False``,
-    its parameters resolved once (the closed form, when the law has one, evaluated directly)."""
+    its parameters resolved once, from the law's sympy-free artefacts (:func:`law_numerics`; the same values)."""
     model = veh.model
-    cf = _closed_gap(model)
-    if cf.func is None:
-        return lambda speed: equilibrium_gap(model, speed, veh.params, strict=False)
+    num = law_numerics(model)
     values = model.resolve(veh.params)
     args = tuple(values[n] for n in model.param_names)
     vmax = np.inf if model.max_speed_param is None else float(values[model.max_speed_param])
+    if num.gap is None:
+        def root(speed):  # equilibrium_gap's numeric branch on the same f(s, 0, v)
+            v = np.asarray(speed, dtype=float)
+            with np.errstate(all="ignore"):
+                s = numeric_gap(num.f0, v, args)
+            s = np.where(~np.isfinite(v) | (v < 0) | (v >= vmax), np.nan, s)
+            return s.item() if s.ndim == 0 else s
+
+        return root
+    func = num.gap
 
     def gap(speed):  # equilibrium_gap's closed-form branch: the same values, fewer numpy calls
         v = np.asarray(speed, dtype=float)
-        s = np.asarray(cf.func(v, *args), dtype=float)
+        s = np.asarray(func(v, *args), dtype=float)
         if s.shape != v.shape:
             s = s * np.ones(np.broadcast(v, *args).shape)
         # isfinite(s) & (s > 0) & isfinite(v) & (v >= 0) & (v < vmax); NaN fails every comparison
@@ -384,7 +392,8 @@ def _equilibria_unique(reps, vclass, target, iterations, with_beta):
         for k in gap_fns:
             veh = reps[k]
             with np.errstate(all="ignore"):
-                bk[:, k] = betas(veh.model, np.where(np.isnan(g[:, k]), 1.0, g[:, k]), safe, veh.params)
+                bk[:, k] = law_numerics(veh.model).betas(np.where(np.isnan(g[:, k]), 1.0, g[:, k]), safe,
+                                                         veh.model.values(veh.params))
         beta = bk[np.arange(nb)[:, None], vclass]
         beta[~ok] = np.nan
     return speed, gaps, beta
