@@ -153,3 +153,33 @@ def test_a_warm_simulate_process_never_imports_sympy_and_repeats_the_cold_number
     assert warm == "False 0"  # the second loads them: no sympy
     a, b = (json.loads(r.stdout) for r in runs)
     assert a == b  # bit-identical figures, cold or warm
+
+
+_CUSTOM = ("import sys, json, stabtools as st; "
+           "acc = st.custom_model('k1*(s - eta - tau*v) + k2*dv', dict(k1=0.05, k2=0.1, eta=21.51, tau=2.5)); "
+           "ring = st.mixed_ring(20, 700.0, acc=acc, attack='type1', attack_params=dict(delta=0.05)); "
+           "res = st.simulate(ring, duration=60.0, engine='numpy'); "
+           "print(json.dumps(res.summary(0))); print('sympy' in sys.modules, file=sys.stderr)")
+
+
+def test_a_custom_law_parsed_once_is_built_warm_without_sympy(tmp_path):
+    env = {**os.environ, "STABTOOLS_CACHE_DIR": str(tmp_path)}
+    runs = [subprocess.run([sys.executable, "-c", _CUSTOM], capture_output=True, text=True, env=env, check=True)
+            for _ in range(2)]
+    assert [r.stderr.strip().splitlines()[-1] for r in runs] == ["True", "False"]
+    assert json.loads(runs[0].stdout) == json.loads(runs[1].stdout)
+
+
+def test_an_invalid_custom_law_is_never_recorded(fresh_cache):
+    from stabtools.core.errors import ParseError
+
+    for _ in range(2):  # raises every time: only a successful parse is recorded
+        with pytest.raises(ParseError, match="complex-valued"):
+            custom_model("k*sqrt(-s)", {"k": 1.0})
+    assert not (fresh_cache / "exprs").exists()
+    ok = custom_model("k*(s - 2*v)", {"k": 1.0})
+    assert len(list((fresh_cache / "exprs").glob("*.json"))) == 1
+    again = custom_model("k*(s - 2*v)", {"k": 1.0})
+    assert again == ok and hash(again) == hash(ok) and again.expr == ok.expr
+    assert custom_model("k*(s - 2*v)", {"k": 2.0}).law == ok.law  # defaults are not part of the law
+    assert custom_model("k*(s - 2*v)", {"k": 1.0}, domains={"k": (0.0, None)}).law != ok.law  # k positive: another symbol

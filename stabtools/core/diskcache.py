@@ -9,12 +9,15 @@ May import: nothing of stabtools.
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import importlib.util
 import json
 import os
 import pathlib
 import tempfile
 
-__all__ = ["cache_dir", "read_record", "write_record"]
+__all__ = ["cache_dir", "read_record", "write_record", "source_hash"]
 
 
 def cache_dir() -> pathlib.Path:
@@ -30,6 +33,41 @@ def cache_dir() -> pathlib.Path:
         return pathlib.Path(env)
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return pathlib.Path(base) / "stabtools"
+
+
+@functools.lru_cache(maxsize=16)
+def source_hash(files: tuple[str, ...], packages: tuple[str, ...] = ()) -> str:
+    """A hash of the package files ``files`` (paths relative to the ``stabtools`` package) and of the
+    installed versions of ``packages`` (read from their ``release.py`` or ``version.py`` without importing them):
+    part of a cache key, so a record made by other code is never read.
+
+    Parameters
+    ----------
+    files : tuple of str
+        E.g. ``("models/expr.py",)``.
+    packages : tuple of str
+        Import names of third-party packages whose version matters (e.g. ``("sympy",)``).
+
+    Returns
+    -------
+    str
+        Hex digest (memoised per process).
+    """
+    root = pathlib.Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for rel in files:
+        h.update(rel.encode() + b"\0")
+        h.update((root / rel).read_bytes())
+    for name in packages:
+        spec = importlib.util.find_spec(name)
+        here = pathlib.Path(spec.origin).parent if spec is not None and spec.origin else None
+        found = b"?"
+        for version_file in ("release.py", "version.py", "_version.py"):
+            if here is not None and (here / version_file).is_file():
+                found = (here / version_file).read_bytes()
+                break
+        h.update(name.encode() + b"\0" + found)
+    return h.hexdigest()
 
 
 def _path(store: str, key: str) -> pathlib.Path:

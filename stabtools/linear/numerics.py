@@ -26,16 +26,14 @@ from __future__ import annotations
 import ast
 import functools
 import hashlib
-import importlib.util
 import json
 import operator
-import pathlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from stabtools.core.diskcache import read_record, write_record
+from stabtools.core.diskcache import read_record, source_hash, write_record
 from stabtools.core.errors import ModelError
 from stabtools.models import carfollowing
 from stabtools.models.carfollowing import CarFollowingModel, LawRecipe
@@ -310,16 +308,7 @@ def _from_record(record: dict, model: CarFollowingModel) -> LawNumerics:
 
 @functools.lru_cache(maxsize=1)
 def _code_hash() -> str:
-    root = pathlib.Path(__file__).resolve().parent.parent
-    h = hashlib.sha256()
-    for rel in CODE_FILES:
-        h.update(rel.encode())
-        h.update((root / rel).read_bytes())
-    h.update(np.__version__.encode())
-    spec = importlib.util.find_spec("sympy")  # sympy's version without importing it
-    release = pathlib.Path(spec.origin).parent / "release.py" if spec and spec.origin else None
-    h.update(release.read_bytes() if release is not None and release.is_file() else b"?")
-    return h.hexdigest()
+    return source_hash(CODE_FILES, ("sympy",)) + np.__version__
 
 
 def _disk_key(model: CarFollowingModel) -> str:

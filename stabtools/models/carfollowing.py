@@ -3,7 +3,8 @@
 A model is a sympy expression of the bumper-to-bumper gap ``s`` [m], the relative speed
 ``dv = v_leader - v`` [m/s] and the own speed ``v`` [m/s] (eq. 2.2–2.3), with one :class:`Param` record per
 named parameter (default, unit, physical domain and source).  This module owns that type, the state symbols
-``S``, ``DV``, ``V`` and the compilation of a law to numeric callables (``f``, ``β1``, ``β2``, ``β3``, cached
+``S``, ``DV``, ``V`` (made on first use, :func:`state_symbols`), :class:`LawRecipe` (a law built on first
+use: no sympy import until then) and the compilation of a law to numeric callables (``f``, ``β1``, ``β2``, ``β3``, cached
 per law, with guards against complex and undefined values).  The published laws are in
 :mod:`stabtools.models.catalog`; dispatch by name and custom laws from text are in :mod:`stabtools.models.laws`.
 

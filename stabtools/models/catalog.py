@@ -2,7 +2,9 @@
 
 Each function returns a :class:`~stabtools.models.carfollowing.CarFollowingModel` (a sympy law and its
 ``Param`` records, defaults from Table 1 of the seed paper or the model's source); :data:`MODELS` maps their
-names to them.  Dispatch by name (:func:`~stabtools.models.laws.get_model`) is in :mod:`stabtools.models.laws`.
+names to them.  The laws are :class:`~stabtools.models.carfollowing.LawRecipe` s: the sympy expression is built
+on first use of :attr:`~stabtools.models.carfollowing.CarFollowingModel.expr`, so building a model (and
+simulating it from cached artefacts, :mod:`stabtools.linear.numerics`) needs no sympy.  Dispatch by name (:func:`~stabtools.models.laws.get_model`) is in :mod:`stabtools.models.laws`.
 
 May import: :mod:`stabtools.models.carfollowing`, sympy.
 

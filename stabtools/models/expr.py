@@ -12,28 +12,31 @@ import math
 import warnings
 from collections.abc import Iterable, Mapping
 
-import sympy as sp
+import functools
 
 from stabtools.core.errors import ParameterError, ParseError
+from stabtools.core.lazy import sympy as sp
 from stabtools.core.limits import DEFAULT_LIMITS, Limits, check_expression_text
 
-__all__ = ["parse_expression", "ALLOWED_FUNCTIONS", "MAX_EXPRESSION_LENGTH", "TRANSCENDENTAL", "check_real"]
+__all__ = ["parse_expression", "ALLOWED_FUNCTIONS", "FUNCTION_NAMES", "MAX_EXPRESSION_LENGTH", "TRANSCENDENTAL",
+           "check_real"]
 
-#: Functions a model expression may call, by their name in the expression.
-ALLOWED_FUNCTIONS: dict[str, object] = {
-    "sqrt": sp.sqrt,
-    "exp": sp.exp,
-    "log": sp.log,
-    "tanh": sp.tanh,
-    "sinh": sp.sinh,
-    "cosh": sp.cosh,
-    "sin": sp.sin,
-    "cos": sp.cos,
-    "atan": sp.atan,
-    "abs": sp.Abs,
-    "min": sp.Min,
-    "max": sp.Max,
-}
+#: Names of the functions a model expression may call (no sympy needed to read them).
+FUNCTION_NAMES = ("sqrt", "exp", "log", "tanh", "sinh", "cosh", "sin", "cos", "atan", "abs", "min", "max")
+
+
+@functools.lru_cache(maxsize=1)
+def _functions() -> dict[str, object]:
+    """The sympy function of each name in :data:`FUNCTION_NAMES` (imports sympy)."""
+    return {"sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log, "tanh": sp.tanh, "sinh": sp.sinh, "cosh": sp.cosh,
+            "sin": sp.sin, "cos": sp.cos, "atan": sp.atan, "abs": sp.Abs, "min": sp.Min, "max": sp.Max}
+
+
+def __getattr__(name: str):
+    if name == "ALLOWED_FUNCTIONS":  # functions a model expression may call, by name (built with sympy)
+        return _functions()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 _FUNCTION_ARITY = {"min": (2, None), "max": (2, None)}
 
 #: Calls whose nesting is limited (``Limits.max_function_nesting``): nested transcendental functions make
@@ -57,8 +60,6 @@ _BINOPS = {
 }
 #: Operators that chain without nesting in the depth count (``s + s + ... + s`` is flat).
 _CHAIN = {ast.Add: "add", ast.Sub: "add", ast.Mult: "mul", ast.Div: "mul"}
-#: sympy atoms that make a law complex-valued or undefined.
-_NOT_REAL = (sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I)
 
 
 def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *, limits: Limits | None = None) -> sp.Expr:
@@ -142,7 +143,7 @@ def check_real(expr: sp.Expr, text: str | None = None) -> sp.Expr:
         ``expression 'sqrt(-s)' is complex-valued (I*sqrt(s)): a model law must be real``.
     """
     name = _short(text if text is not None else sp.sstr(expr))
-    bad = [a for a in _NOT_REAL if expr.has(a)]
+    bad = [a for a in (sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I) if expr.has(a)]  # complex-valued or undefined
     if bad:
         kind = "complex-valued" if bad == [sp.I] else "undefined"
         raise ParseError(f"expression {name} is {kind} ({_short(sp.sstr(expr), 60)}): a model law must be "
@@ -286,8 +287,8 @@ class _Translator:
         if not isinstance(node.func, ast.Name):
             raise ParseError(f"call '{_token(node.func)}' is not allowed; only plain function names")
         name = node.func.id
-        if name not in ALLOWED_FUNCTIONS:
-            allowed = ", ".join(sorted(ALLOWED_FUNCTIONS))
+        if name not in FUNCTION_NAMES:
+            allowed = ", ".join(sorted(FUNCTION_NAMES))
             raise ParseError(f"function '{name}' is not allowed; choose from {allowed}")
         if node.keywords:
             raise ParseError(f"keyword arguments are not allowed in '{_token(node)}'")
@@ -296,7 +297,7 @@ class _Translator:
         if n < lo or (hi is not None and n > hi):
             raise ParseError(f"function '{name}' takes {lo}{'' if hi == lo else '+'} argument(s), got {n}")
         args = [self.visit(a) for a in node.args]
-        return ALLOWED_FUNCTIONS[name](*args)
+        return _functions()[name](*args)
 
 
 def names_in(text: str) -> Iterable[str]:

@@ -19,9 +19,13 @@ References
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import json
 import math
 from collections.abc import Mapping
 
+from stabtools.core.diskcache import read_record, source_hash, write_record
 from stabtools.core.errors import ParameterError
 from stabtools.models import carfollowing, catalog
 from stabtools.models.carfollowing import STATE_NAMES as STATE_NAMES
@@ -77,6 +81,10 @@ def custom_model(
     Returns
     -------
     CarFollowingModel
+        Its law is a :class:`~stabtools.models.carfollowing.LawRecipe` keyed by the text and the parameter
+        symbols; the text is parsed (and validated) here, unless this code has already parsed the same text
+        with the same symbols successfully (a record in the on-disk cache), in which case the expression is
+        built on first use and no sympy is imported until then.
 
     Raises
     ------
@@ -95,29 +103,63 @@ def custom_model(
     >>> round(linearize(acc, 15.0).lambda2, 4)
     0.76
     """
-    from stabtools.models.expr import ALLOWED_FUNCTIONS, names_in, parse_expression  # sympy: loaded on use
+    from stabtools.models.expr import FUNCTION_NAMES, names_in
 
-    S, DV, V = state_symbols()
     domains = dict(domains or {})
     units = dict(units or {})
     records = []
     for key, value in params.items():
         if not isinstance(key, str) or not key.isidentifier():
             raise ParameterError(f"invalid parameter name {key!r} for model {name}")
-        if key in STATE_NAMES or key in ALLOWED_FUNCTIONS or key == "pi":
+        if key in STATE_NAMES or key in FUNCTION_NAMES or key == "pi":
             raise ParameterError(f"parameter name '{key}' of model {name} is reserved")
         lo, hi = domains.pop(key, (None, None))
         records.append(Param(key, float(_number(key, value, name)), units.get(key, ""), "", lo, hi))
     if domains:
         raise ParameterError(f"domains given for undeclared parameters of {name}: {', '.join(domains)}")
-    symbols = {"s": S, "dv": DV, "v": V, **{p.name: p.symbol for p in records}}
-    expr = parse_expression(expression, symbols)
-    used = set(names_in(expression)) - set(ALLOWED_FUNCTIONS)
+    records = tuple(records)
+    law = _custom_law(expression, records)
+    used = set(names_in(expression)) - set(FUNCTION_NAMES)
     unused = [p.name for p in records if p.name not in used]
     if unused:
         raise ParameterError(f"parameters declared but not used by model {name}: {', '.join(unused)}")
-    return CarFollowingModel(name, expr, tuple(records), float(length), f"custom: {expression}", "",
-                             max_speed_param)
+    return CarFollowingModel(name, law, records, float(length), f"custom: {expression}", "", max_speed_param)
+
+
+#: Files whose code decides whether a text parses (part of the key of a parsed-text record).
+_PARSE_CODE = ("models/expr.py", "models/laws.py", "models/carfollowing.py", "core/limit_values.py",
+               "core/limit_checks.py")
+
+
+def _parse_law(text: str, params: tuple[Param, ...]):
+    """The safe parser's sympy expression of ``text`` in the state symbols and those of ``params``."""
+    from stabtools.models.expr import parse_expression
+
+    S, DV, V = state_symbols()
+    return parse_expression(text, {"s": S, "dv": DV, "v": V, **{p.name: p.symbol for p in params}})
+
+
+def _build_custom(text: str, model: CarFollowingModel):
+    return _parse_law(text, model.params)
+
+
+def _custom_law(expression, records: tuple[Param, ...]) -> LawRecipe:
+    """A recipe for the text ``expression``, parsed (and so validated) now unless this code has parsed the
+    same text with the same parameter symbols before (a record in the on-disk cache ``exprs/``, written only
+    after a successful parse): a warm process builds the model without sympy."""
+    if not isinstance(expression, str):
+        from stabtools.models.expr import parse_expression
+
+        parse_expression(expression, {})  # raises the parser's ParseError ("expression must be a string")
+    recipe_key = ("expr", expression, tuple((p.name, p.lower, p.lower_inclusive) for p in records))
+    law = LawRecipe(recipe_key, functools.partial(_build_custom, expression))
+    text = json.dumps([1, source_hash(_PARSE_CODE, ("sympy",)), recipe_key], allow_nan=False)
+    disk = hashlib.sha256(text.encode()).hexdigest()[:32]
+    if read_record("exprs", disk) is None:
+        expr = _parse_law(expression, records)  # ParseError for an invalid text: nothing is recorded
+        carfollowing._BUILT_LAWS[(recipe_key, tuple((p.name, p.symbol) for p in records))] = expr
+        write_record("exprs", disk, {"parsed": True})
+    return law
 
 
 def _number(key, value, owner):
