@@ -159,20 +159,26 @@ def _size_independent(summary):
 
 #: Wall-clock measurements inside results: they vary run to run and are not part of the reproduction.
 VOLATILE = {"solve_time", "timings_s", "warnings"}
+#: Relative tolerances of figures that amplify last-bit differences of the linear algebra (another CPU or
+#: OpenBLAS build: eigenvalues differ by ~1e-14): the residual scatter of the growth-rate fit of the
+#: near-neutral reference rings (|Re λ| = 5e-4 1/s, whose δ is itself a root of an eigenvalue) moved by 3.5e-6
+#: relative between two machines while every other number agreed to 1e-9.  On one machine the report is
+#: identical for any --jobs (test_units_split_per_attack_and_merge_identically_for_any_jobs).
+SENSITIVE = {"residual_std": 1e-4}
 
 
-def _close(a, b, path="$"):
+def _close(a, b, path="$", rel=1e-7):
     if isinstance(a, dict):
         assert set(a) == set(b), path
         for k in a:
             if k not in VOLATILE:
-                _close(a[k], b[k], f"{path}.{k}")
+                _close(a[k], b[k], f"{path}.{k}", SENSITIVE.get(k, rel))
     elif isinstance(a, list):
         assert len(a) == len(b), path
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            _close(x, y, f"{path}[{i}]")
+            _close(x, y, f"{path}[{i}]", rel)
     elif isinstance(a, float) and isinstance(b, float):
-        assert a == pytest.approx(b, rel=1e-7, abs=1e-9), path
+        assert a == pytest.approx(b, rel=rel, abs=1e-9), path
     else:
         assert a == b, path
 
