@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -100,6 +101,62 @@ def test_bisect_replayed_equals_bisect():
                 np.testing.assert_array_equal(bisect_replayed(fun, lo, hi, steps=steps), ref)
                 big_lo, big_hi = np.tile(lo, 5), np.tile(hi, 5)  # > 16 brackets: the vectorised replay
                 np.testing.assert_array_equal(bisect_replayed(fun, big_lo, big_hi, steps=steps), np.tile(ref, 5))
+
+
+def test_bisect_replayed_scalar_equals_bisect_replayed():
+    # Reference: bisect_replayed on one-element arrays (the array path, whose search bisect_replayed_scalar shares)
+    # and, with max_evals too small for the search to converge, core.roots.bisect (the fallback both take).
+    from stabtools.core.roots import bisect, bisect_replayed, bisect_replayed_scalar
+
+    funs = [(lambda x: x**3 - 2.0, lambda x: x**3 - 2.0), (lambda x: np.exp(x) - 1e-6, lambda x: math.exp(x) - 1e-6),
+            (lambda x: np.tanh(x - 0.3) * 1e-300, lambda x: math.tanh(x - 0.3) * 1e-300)]
+    for vec, sca in funs:
+        for lo, hi in ((0.0, 10.0), (-20.0, 5.0), (0.3, 600.0), (-1.0, 0.5), (1e-300, 2.0)):
+            f_lo, f_hi = vec(np.array([lo]))[0], vec(np.array([hi]))[0]
+            for steps in (20, 80, 200):
+                ref = bisect_replayed(vec, np.array([lo]), np.array([hi]), steps=steps)[0]
+                got = bisect_replayed_scalar(sca, lo, hi, steps=steps, f_lo=f_lo, f_hi=f_hi)
+                assert got == ref or (math.isnan(got) and math.isnan(ref))
+                ref = bisect(vec, np.array([lo]), np.array([hi]), steps=steps, atol=0.0, rtol=0.0,
+                             check_bracket=False)[0]
+                got = bisect_replayed_scalar(sca, lo, hi, steps=steps, f_lo=f_lo, f_hi=f_hi, max_evals=2)
+                assert got == ref
+
+
+def _equilibrium_rings():
+    rings = [mixed_ring(m, L, attack=att, attack_params=prm)
+             for m in (5, 40, 41) for L in (6.0 * m, 25.0 * m, 35.0 * m, 80.0 * m, 400.0 * m)
+             for att, prm in ((None, None), ("type1", {"delta": 0.06}), ("type2", {"delta1": 0.4, "delta2": -0.3}))]
+    rings += [mixed_ring(20, 20.0 * k, attack="combined", attack_params={"delta": 0.02, "delta1": 0.1, "delta2": 0.1})
+              for k in range(8, 60, 7)]
+    rings += [mixed_ring(10, 10 * 7.0 + e, acc_every=0, hdv=idm()) for e in (1e-3, 1e-7, 0.0, -1.0)]
+    rings += [mixed_ring(10, L, acc_every=1) for L in (100.0, 300.0, 2000.0)]  # all OVRV: no speed cap
+    # a law without a closed-form gap (the numeric s_e(v) branch) beside IDM
+    wavy = custom_model("k*(s - 10 - v) + 0.5*sin(s/3)", {"k": 0.3})
+    rings += [Ring(tuple(Vehicle(wavy) if i % 3 == 0 else Vehicle(idm()) for i in range(9)), L) for L in (200.0, 400.0)]
+    return rings
+
+
+def test_one_ring_equilibrium_equals_the_batch_solve():
+    # Reference: the batch solve (_equilibria_batch: numpy arrays, bisect_replayed), the former path of every
+    # ring, run on a batch of one; the one-ring path (Python floats around the same law evaluations) must
+    # give the same speeds, gaps and linearisations bit for bit, NaN where there is no equilibrium.
+    from stabtools.sim.initial import _batch_table, _equilibria_batch, _equilibria_unique
+
+    rings = _equilibrium_rings()
+    for ring in rings:
+        tb = _batch_table((ring,))
+        for with_beta in (True, False):
+            got = _equilibria_unique(tb.reps, tb.vclass, tb.free, 80, with_beta)
+            ref = _equilibria_batch(tb.reps, tb.vclass, tb.free, 80, with_beta)
+            for a, b in zip(got, ref, strict=True):
+                if b is None:
+                    assert a is None
+                    continue
+                assert a.shape == b.shape and a.dtype == b.dtype
+                np.testing.assert_array_equal(a, b)
+    solved = sum(np.isfinite(ring_equilibria([r])[0][0]) for r in rings)
+    assert 10 <= solved < len(rings)  # both kinds of ring are covered
 
 
 @given(st.floats(0.0, 2.0), st.integers(0, 2**31 - 1))

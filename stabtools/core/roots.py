@@ -22,7 +22,7 @@ import numpy as np
 
 from stabtools.core.errors import EquilibriumError
 
-__all__ = ["EPS", "bisect", "bisect_ends", "bisect_replayed", "brent", "bracket_error"]
+__all__ = ["EPS", "bisect", "bisect_ends", "bisect_replayed", "bisect_replayed_scalar", "brent", "bracket_error"]
 
 #: Machine epsilon of float64.
 EPS = float(np.finfo(float).eps)
@@ -168,9 +168,22 @@ def _sign_change(fun, lo, hi, f_lo, f_hi, max_evals):
 def _sign_change_small(fun, lo, hi, f_lo, f_hi, max_evals):
     """:func:`_sign_change` for a few brackets: the same search with its bookkeeping in Python floats (numpy
     calls on tiny arrays cost more than the arithmetic); ``fun`` still sees one array per evaluation."""
+
+    def evaluate(xs):
+        with np.errstate(all="ignore"):
+            return np.asarray(fun(np.array(xs).reshape(lo.shape)), dtype=float).ravel().tolist()
+
+    xstar = _sign_change_lists(evaluate, lo.ravel().tolist(), hi.ravel().tolist(), f_lo.ravel().tolist(),
+                               f_hi.ravel().tolist(), max_evals)
+    return (None, False) if xstar is None else (np.array(xstar).reshape(lo.shape), True)
+
+
+def _sign_change_lists(evaluate, a, b, fa, fb, max_evals):
+    """The search of :func:`_sign_change` on lists of Python floats (``a``, ``b``, ``fa``, ``fb`` are consumed):
+    ``evaluate(xs) -> list of float`` gives ``fun`` at one point per bracket.  Returns the list of ``x*`` or
+    ``None`` if some bracket has not reached adjacent floats after ``max_evals`` evaluations."""
     import math  # noqa: PLC0415
 
-    a, b, fa, fb = lo.ravel().tolist(), hi.ravel().tolist(), f_lo.ravel().tolist(), f_hi.ravel().tolist()
     n = len(a)
     proper = [fa[k] < 0 and not fb[k] < 0 for k in range(n)]
     xstar = [a[k] if fa[k] >= 0 else (math.inf if fb[k] < 0 else b[k]) for k in range(n)]
@@ -181,7 +194,7 @@ def _sign_change_small(fun, lo, hi, f_lo, f_hi, max_evals):
         for k in range(n):
             done[k] = done[k] or b[k] <= math.nextafter(a[k], math.inf)
         if all(done):
-            return np.array([b[k] if proper[k] else xstar[k] for k in range(n)]).reshape(lo.shape), True
+            return [b[k] if proper[k] else xstar[k] for k in range(n)]
         xs = []
         for k in range(n):
             den = fb[k] - fa[k]
@@ -189,8 +202,7 @@ def _sign_change_small(fun, lo, hi, f_lo, f_hi, max_evals):
             if not (a[k] < x < b[k]) or it % 3 == 2:
                 x = 0.5 * (a[k] + b[k])
             xs.append(a[k] if done[k] else x)
-        with np.errstate(all="ignore"):
-            fx = np.asarray(fun(np.array(xs).reshape(lo.shape)), dtype=float).ravel().tolist()
+        fx = evaluate(xs)
         for k in range(n):
             if done[k]:
                 continue
@@ -202,7 +214,73 @@ def _sign_change_small(fun, lo, hi, f_lo, f_hi, max_evals):
                 if side[k] == 1:
                     fa[k] *= 0.5
                 b[k], fb[k], side[k] = xs[k], (math.inf if math.isnan(fx[k]) else fx[k]), 1
-    return None, False
+    return None
+
+
+def _replay(a: float, b: float, xs: float, steps: int) -> float:
+    """:func:`bisect`'s ``steps`` halvings of ``[a, b]`` with the sign ``mid < xs`` (Python floats)."""
+    for _ in range(steps):
+        mid = 0.5 * (a + b)
+        if mid < xs:
+            a = mid
+        else:
+            b = mid
+        if b - a <= 0:
+            break
+    return 0.5 * (a + b)
+
+
+def bisect_replayed_scalar(fun: Callable[[float], float], lo: float, hi: float, *, steps: int, f_lo: float,
+                           f_hi: float, max_evals: int = 200) -> float:
+    """:func:`bisect_replayed` for one bracket and a function of Python floats (no numpy call of its own).
+
+    The same search (the same points, the same Illinois bookkeeping) and the same replayed halvings as
+    :func:`bisect_replayed` on a one-element bracket, so given ``fun(x) == f(np.array([x]))[0]`` the result is
+    ``bisect_replayed(f, [lo], [hi], ...)[0]`` bit for bit; if the search does not converge, plain bisection
+    (:func:`bisect`'s loop with ``atol = rtol = 0``) evaluates ``fun`` at every midpoint.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(x: float) -> float``, increasing through the root.
+    lo, hi : float
+        Bracket ends, in the unit of ``x``.
+    steps : int
+        Halvings of the replayed bisection.
+    f_lo, f_hi : float
+        ``fun(lo)`` and ``fun(hi)``.
+    max_evals : int, default 200
+        Evaluations allowed to the search.
+
+    Returns
+    -------
+    float
+        What ``bisect(fun, lo, hi, steps=steps, atol=0.0, rtol=0.0, check_bracket=False)`` returns for a
+        function whose float sign changes once on the bracket (see :func:`bisect_replayed`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = lambda x: x**2 - 2.0
+    >>> x = bisect_replayed_scalar(f, 0.0, 2.0, steps=80, f_lo=-2.0, f_hi=2.0)
+    >>> bool(x == bisect_replayed(f, np.array([0.0]), np.array([2.0]), steps=80)[0])
+    True
+    """
+    import math  # noqa: PLC0415
+
+    lo, hi, f_lo, f_hi = float(lo), float(hi), float(f_lo), float(f_hi)
+    xstar = _sign_change_lists(lambda xs: [float(fun(xs[0]))], [lo], [hi], [f_lo], [f_hi], max_evals)
+    if xstar is not None:
+        return _replay(lo, hi, xstar[0], steps)
+    for _ in range(steps):  # _halve's loop (atol = rtol = 0, trusted bracket) on one bracket
+        mid = 0.5 * (lo + hi)
+        if fun(mid) < 0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 0 and math.isfinite(hi):  # np.maximum(0, 0 * |hi|) is NaN for an infinite hi
+            break
+    return 0.5 * (lo + hi)
 
 
 def bisect_replayed(fun: Callable[[np.ndarray], np.ndarray], lo, hi, *, steps: int, f_lo=None, f_hi=None,
@@ -259,15 +337,7 @@ def bisect_replayed(fun: Callable[[np.ndarray], np.ndarray], lo, hi, *, steps: i
         out = np.empty(lo.shape)
         for idx, (a, b, xs) in enumerate(zip(lo.ravel().tolist(), hi.ravel().tolist(), xstar.ravel().tolist(),
                                              strict=True)):
-            for _ in range(steps):
-                mid = 0.5 * (a + b)
-                if mid < xs:
-                    a = mid
-                else:
-                    b = mid
-                if b - a <= 0:
-                    break
-            out.flat[idx] = 0.5 * (a + b)
+            out.flat[idx] = _replay(a, b, xs, steps)
         return out
     for _ in range(steps):  # _halve's loop with the replayed signs
         mid = 0.5 * (lo + hi)

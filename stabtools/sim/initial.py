@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stabtools.core.errors import EquilibriumError, ParameterError
-from stabtools.core.roots import bisect_replayed
+from stabtools.core.roots import bisect_replayed, bisect_replayed_scalar
 from stabtools.linear.equilibrium import numeric_gap
 from stabtools.linear.numerics import law_numerics
 from stabtools.linear.ring import EQUILIBRIUM_RTOL, Ring, ring_jacobian
@@ -340,6 +340,97 @@ def _equilibria(rings, *, iterations=80, with_beta=True, table: _BatchTable | No
 
 
 def _equilibria_unique(reps, vclass, target, iterations, with_beta):
+    if vclass.shape[0] == 1:  # one ring to solve: the same arithmetic in Python floats (_equilibrium_one)
+        return _equilibrium_one(reps, vclass[0], float(target[0]), iterations, with_beta)
+    return _equilibria_batch(reps, vclass, target, iterations, with_beta)
+
+
+def _scalar_gap(veh):
+    """``v -> s_e(v)`` [m] of one vehicle class for a Python float ``v``: ``_gap_function(veh)`` on the
+    one-element array ``[v]`` (the same law evaluation), its validity mask in Python."""
+    model = veh.model
+    num = law_numerics(model)
+    if num.gap is None:
+        root = _gap_function(veh)
+        return lambda speed: float(root(np.array([speed]))[0])
+    func = num.gap
+    values = model.resolve(veh.params)
+    args = tuple(values[n] for n in model.param_names)
+    vmax = math.inf if model.max_speed_param is None else float(values[model.max_speed_param])
+    f8, nan, inf = np.dtype(np.float64), math.nan, math.inf
+
+    def gap(speed):
+        v = np.array([speed])
+        s = func(v, *args)
+        if type(s) is np.ndarray and s.shape == (1,) and s.dtype == f8:
+            x = s.item()
+        else:  # a scalar or another dtype: _gap_function's cast and broadcast (the same value)
+            x = float((np.asarray(s, dtype=float) * np.ones(np.broadcast(v, *args).shape))[0])
+        # isfinite(s) & (s > 0) & isfinite(v) & (v >= 0) & (v < vmax), as _gap_function
+        return x if (x > 0 and x < inf and speed >= 0 and speed < vmax) else nan
+
+    return gap
+
+
+def _equilibrium_one(reps, vclass, target, iterations, with_beta):
+    """:func:`_equilibria_batch` for one ring (``vclass`` ``(m,)``, ``target`` its free length [m]): the same
+    values bit for bit (the same law evaluations on one-element arrays, the same sums, the same search and
+    replayed halvings by :func:`~stabtools.core.roots.bisect_replayed_scalar`), without the per-call numpy
+    bookkeeping of a batch (a dozen numpy calls per evaluation of the total gap on an array of one)."""
+    nk, m = len(reps), vclass.size
+    present = sorted(set(vclass.tolist()))
+    cap = 1.0e3
+    for k in present:
+        veh = reps[k]
+        if veh.model.max_speed_param is not None:
+            vm = float(veh.params[veh.model.max_speed_param])
+            cap = vm if (vm != vm or vm < cap) else cap  # np.minimum: a NaN operand is the result
+    gap_fns = [(k, _scalar_gap(reps[k])) for k in present]
+    cls = np.full(nk, np.nan)
+    nan, inf = math.nan, math.inf
+
+    def total(speed):
+        # as _equilibria_batch: NaN gaps count as inf, summed over the ring's vehicles in ring order
+        for k, fn in gap_fns:
+            x = fn(speed)
+            cls[k] = inf if x != x else x
+        return cls.take(vclass).sum().item()
+
+    lo, hi = 0.0, cap * (1 - 1e-12)
+    with np.errstate(all="ignore"):
+        t_lo, t_hi = total(lo), total(hi)
+        ok = t_lo <= target and t_hi >= target
+        root = bisect_replayed_scalar(lambda speed: total(speed) - target, lo, hi, steps=iterations,
+                                      f_lo=t_lo - target, f_hi=t_hi - target)
+        speed = root if ok else nan
+        safe = speed if ok else 0.0
+        for k, fn in gap_fns:
+            cls[k] = fn(safe)
+        gaps = cls.take(vclass)
+        resid = abs(gaps.sum().item() - target)
+    scale = target if (target != target or target > 1.0) else 1.0  # np.maximum(target, 1.0)
+    ok = ok and resid <= EQUILIBRIUM_RTOL * scale
+    if not ok:
+        speed = nan
+        gaps[:] = nan
+    beta = None
+    if with_beta:
+        cb = np.empty((nk, 3))
+        for k, _ in gap_fns:
+            veh = reps[k]
+            g = cls[k]
+            with np.errstate(all="ignore"):
+                # LawNumerics.betas on one-element arrays: (β1, β2, β3), each broadcast to shape (1,)
+                out = law_numerics(veh.model).beta(np.array([1.0 if g != g else g]), np.array([safe]),
+                                                   *veh.model.values(veh.params))
+            cb[k] = [float(np.asarray(b, dtype=float).reshape(-1)[0]) for b in out]
+        beta = cb[vclass][None]
+        if not ok:
+            beta[:] = nan
+    return np.array([speed]), gaps[None], beta
+
+
+def _equilibria_batch(reps, vclass, target, iterations, with_beta):
     nb, m = vclass.shape
     nk = len(reps)
     counts = np.zeros((nb, nk))
@@ -441,10 +532,28 @@ def ring_period(beta: np.ndarray) -> int:
         ``p``; ``m`` for an aperiodic ring.
     """
     m = beta.shape[0]
-    for p in range(1, m + 1):
-        if m % p == 0 and np.array_equal(beta, np.roll(beta, p, axis=0)):
+    for p in range(1, m):
+        # for a divisor p of m, β_{i+p} = β_i for i < m − p is the cyclic condition (np.roll by p)
+        if m % p == 0 and (beta[p:] == beta[:-p]).all():
             return p
-    return m  # pragma: no cover
+    return m
+
+
+def _neutral_basis(p: int) -> np.ndarray:
+    """Orthonormal basis ``(2p, 2p − 1)`` of ``{Σ_{j<p} δs_j = 0}`` (the SVD of the constraint row; a constant
+    of ``p``, computed once per ``p`` and kept read-only)."""
+    q = _BASES.get(p)
+    if q is None:
+        w = np.zeros((1, 2 * p))
+        w[0, :p] = 1.0
+        q = np.linalg.svd(w)[2][1:].T
+        q.setflags(write=False)
+        if len(_BASES) < 256:
+            _BASES[p] = q
+    return q
+
+
+_BASES: dict[int, np.ndarray] = {}
 
 
 def _bloch_modes(cell: np.ndarray, n: int) -> np.ndarray:
@@ -464,14 +573,12 @@ def _bloch_modes(cell: np.ndarray, n: int) -> np.ndarray:
     lead = np.ones((n, p), dtype=complex)
     lead[:, 0] = ph
     blocks = np.zeros((n, 2 * p, 2 * p), dtype=complex)
-    np.add.at(blocks, (slice(None), j, p + prev), lead)
+    blocks[:, j, p + prev] += lead  # the (j, p + prev_j) are distinct: the same sums as np.add.at
     blocks[:, j, p + j] -= 1.0
     blocks[:, p + j, j] = cell[:, 0]
-    np.add.at(blocks, (slice(None), p + j, p + prev), lead * cell[:, 1])
+    blocks[:, p + j, p + prev] += lead * cell[:, 1]
     blocks[:, p + j, p + j] += cell[:, 2] - cell[:, 1]
-    w = np.zeros((1, 2 * p))
-    w[0, :p] = 1.0
-    q = np.linalg.svd(w)[2][1:].T
+    q = _neutral_basis(p)
     ev0 = np.linalg.eigvals(q.T @ blocks[0].real @ q)
     if n == 1:
         return ev0
@@ -497,6 +604,11 @@ def ring_modes(beta: np.ndarray) -> list[np.ndarray | None]:
         ``2m − 1`` eigenvalues per ring.
     """
     nb, m, _ = beta.shape
+    if nb == 1:  # nothing to share
+        if not np.isfinite(beta).all():
+            return [None]
+        p = ring_period(beta[0])
+        return [_bloch_modes(beta[0, :p], m // p)]
     out: list[np.ndarray | None] = [None] * nb
     finite = np.flatnonzero(np.all(np.isfinite(beta.reshape(nb, -1)), axis=1))
     if finite.size == 0:
