@@ -78,6 +78,50 @@ def test_worst_type1_rdc_margin_binds_beyond_tau_k1():
     assert res.value == pytest.approx(float(lam_type1(TAU * K1 - 0.01)), rel=1e-8)
 
 
+def test_lam2_of_w_is_eq_3_2_at_beta3_minus_one_over_w():
+    # the conditioned λ2 form writes eq. 3.2 with β3 = −1/w (w = e^t); independent check: sympy
+    b1, b2, w = sp.symbols("b1 b2 w", positive=True)
+    assert sp.simplify(wc._lam2(b1, b2, -1 / w) - wc._lam2_of_w(b1, b2, w)) == 0
+
+
+@pytest.mark.parametrize("margin", [1e-6, 1e-3])
+def test_worst_type1_ovrv_reaches_the_steep_rdc_edge_exactly(margin):
+    # the bench's case (issue 14): box [-0.5, 0.5] contains τk1 = 0.125, and eq. 3.7 increases up to the RDC
+    # edge (λ2 ≈ −k1²/(δ − τk1)³ → ∞), so the supremum is at δ = τk1 − ε (eq. 3.5 with margin ε); the form as
+    # written stalled short of it (at ε = 1e-6 up to 40 % below eq. 3.7, changing from speed to speed)
+    for speed in (5.0, 15.3, 22.0):
+        res = worst_attack(ovrv(), "type1", speed, {"delta": (-0.5, 0.5)}, rdc_margin=margin)
+        assert (res.status, res.solver_status) == ("optimal", "Solve_Succeeded")
+        assert res.delta["delta"] == pytest.approx(TAU * K1 - margin, abs=1e-12)
+        assert res.value == pytest.approx(float(lam_type1(TAU * K1 - margin)), rel=1e-9)
+        assert res.lambda2 == pytest.approx(res.value, rel=1e-9)
+
+
+@pytest.mark.parametrize("model, attack, speed, bounds", [
+    (idm(), "type1", 15.0, {"delta": (-0.1, 0.1)}),  # interior optimum
+    (idm(), "type2", 15.3, {"delta1": (-0.3, 0.3), "delta2": (-0.3, 0.3)}),  # a corner (the bench's case)
+    (idm(), "combined", 12.0, {"delta": (-0.5, 0.5), "delta1": (-0.3, 0.3), "delta2": (-0.3, 0.3)}),
+    (ovrv(), "type2", 15.0, {"delta1": (-0.3, 0.8), "delta2": (-0.7, 0.8)}),
+])
+def test_conditioned_lambda2_form_has_the_optimum_of_the_form_as_written(model, attack, speed, bounds):
+    # independent computation: eq. 3.2 maximised as written under eq. 3.1 (the "lambda2" problem), solved by
+    # IPOPT from the best admissible point of a numpy grid, where it converges
+    res = worst_attack(model, attack, speed, bounds)
+    su = wc._setup(model, attack, speed, bounds, 1e-6, None)
+    grid = wc._grid(su.lo, su.hi, 21)
+    gaps, b, lam = su.evaluate(grid)
+    ok = np.isfinite(gaps) & rdc_mask(b[:, 0], b[:, 1], b[:, 2], 1e-6)
+    d0 = grid[int(np.argmax(np.where(ok, lam, -np.inf)))]
+    lbg, ubg = wc._rdc_bounds(1e-6)
+    sol, stats = wc._solve(wc._problem(su.attacked, "lambda2"), [*d0, su.start_gap(d0)], [speed, *su.q],
+                           [*su.lo, wc._GAP_MIN], [*su.hi, np.inf], lbg, ubg)
+    assert stats["return_status"] == "Solve_Succeeded" and res.status == "optimal"
+    assert res.value == pytest.approx(-float(sol["f"]), rel=1e-9)
+    x = np.asarray(sol["x"]).ravel()
+    assert [res.delta[g] for g in wc.ATTACK_GAINS[attack]] == pytest.approx(x[:-1], abs=1e-7)
+    assert res.gap == pytest.approx(x[-1], rel=1e-7)
+
+
 def test_worst_type2_ovrv_against_dense_grid_of_eq_4_5():
     bounds = {"delta1": (-0.5, 0.5), "delta2": (-0.5, 0.5)}
     res = worst_attack(ovrv(), "type2", 15.0, bounds)

@@ -49,8 +49,9 @@ def benchmark(repeats: int = 30) -> dict:
         ``worstcase.worst_attack_call_s`` / ``..._cpu_s``: median wall / CPU time of the public
         ``worst_attack(idm_model, "type2", v, box)`` call, warm (model built once, a new speed each call:
         validation, coarse start grid, two IPOPT starts, numpy verification) [s];
-        ``worstcase.worst_attack_call_ovrv_type1_s`` / ``..._cpu_s``: the same for OVRV Type I (whose solves
-        stall at the RDC edge and take ~20 IPOPT iterations each) [s];
+        ``worstcase.worst_attack_call_ovrv_type1_s`` / ``..._cpu_s``: the same for OVRV Type I, whose optimum
+        is the steep RDC edge ``δ = τk1 − ε`` (eq. 3.5, 3.7; the conditioned ``λ2`` form reaches it in ~5 IPOPT
+        iterations a start, the form as written stalled after ~20) [s];
         ``worstcase.boundary_trace_200_s``: a 200-point :func:`trace_boundary` of OVRV ``λ̂2 = 0`` after its
         build [s]; ``worstcase.boundary_trace_200_idm_s``: the same for IDM [s].
     """

@@ -19,7 +19,12 @@ derivatives (``model.compiled.beta_exprs``) translated to casadi by :mod:`stabto
 driving constraints with a margin ε are constraints ``β1 ≥ ε, β2 ≥ ε, β3 ≤ −ε`` (eq. 3.1).  Where a sign
 test of λ2 is needed the division-free ``K = 2β1 + 2β2β3 − β3²`` is used (``λ2 = −β1 K/(2β3³)``, so
 ``sign λ2 = sign K`` under the RDC); a level ``λ2 = c`` is written ``β1(β3²/2 − β2β3 − β1) − c β3³ = 0``
-(eq. 3.2 multiplied by ``β3³ ≠ 0``).
+(eq. 3.2 multiplied by ``β3³ ≠ 0``).  The largest ``λ2`` is often at the RDC edge ``β3 = −ε``, where
+``λ2 ≈ −β1²/β3³`` grows without bound (OVRV Type I, eq. 3.7 at ``δ → τk1``) and IPOPT stalls on the form
+as written; the maximisation is therefore solved in an equivalent, conditioned form: ``t = −ln(−β3)`` is a
+variable (the edge is the bound ``t ≤ −ln ε``) and the objective is ``asinh λ2``, strictly increasing in
+``λ2``, so the maximisers are the same (:func:`~stabtools.regions.worstcase.problems._single_problem`,
+``"lambda2_log"``).
 
 Each casadi problem is built once per (model law, attack kind, objective) with the speed and the model
 parameters as casadi parameters (bounds enter as ``lbx/ubx/lbg/ubg``), cached, and re-solved; sweeps

@@ -5,6 +5,8 @@ attacked vehicle, :func:`_ring_problem` for a mixed ring — with the speed and 
 parameters (bounds enter as ``lbx/ubx/lbg/ubg``), cached with :func:`functools.lru_cache`, and re-solved by
 :func:`_solve`.  :func:`_best_start` runs the solves from a list of starts and keeps the best answer that passes
 the independent numpy check (:func:`_verify`: the attacked equilibrium exists and the RDC hold with margin).
+The ``λ2`` maximisation has two equivalent forms: ``"lambda2"`` as written (eq. 3.2 under eq. 3.1) and
+``"lambda2_log"``, conditioned for the RDC edge where ``λ2`` grows like ``ε⁻³`` (see :func:`_single_problem`).
 
 Owns: the constants (:data:`NO_ATTACK_MESSAGE`, :data:`ATTACK_GAINS`, IPOPT options and statuses),
 :func:`parse_bounds` and the argument checks, the casadi law translation, problem construction, the solve and
@@ -49,7 +51,8 @@ _GAIN_PARAMS = {"delta": DELTA, "delta1": DELTA1, "delta2": DELTA2}
 _OK = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 _INFEASIBLE = {"Infeasible_Problem_Detected"}
 #: IPOPT endings where the iterate may still be the optimum: λ2 ∝ 1/β3³ is so steep at the RDC edge that the
-#: search direction underflows there.  Accepted only after the numpy check and when no worse than the grid.
+#: search direction underflows there (the plain ``"lambda2"`` form; the ``"lambda2_log"`` form is built not to).
+#: Accepted only after the numpy check and when no worse than the grid.
 _STALLED = {"Search_Direction_Becomes_Too_Small", "Error_In_Step_Computation"}
 #: Default IPOPT options (silent; tight tolerances so the closed-form cross-checks hold to 1e-8).
 _IPOPT = {
@@ -197,6 +200,11 @@ def _lam2(b1, b2, b3):
     return b1 / b3**3 * (b3**2 / 2 - b2 * b3 - b1)
 
 
+def _lam2_of_w(b1, b2, w):
+    """Eq. 3.2 at ``β3 = −1/w`` (``w > 0``): ``λ2 = −β1 (w/2 + β2 w² − β1 w³)``, a polynomial in ``w``."""
+    return -b1 * (w / 2 + b2 * w**2 - b1 * w**3)
+
+
 def _level(b1, b2, b3, c):
     """``β3³ (λ2 − c)``: zero on the level set ``λ2 = c``; ``≤ 0`` ⇔ ``λ2 ≥ c`` when ``β3 < 0``."""
     return b1 * (b3**2 / 2 - b2 * b3 - b1) - c * b3**3
@@ -219,7 +227,16 @@ def _single_problem(expr: sp.Expr, symbols: tuple, gains: tuple, beta_exprs: tup
                     objective: str) -> _Problem:
     """One NLP per (law, attack, objective).
 
-    ``x = [d, s, (x_w | r | ·)]``; ``p = [v, q, ...]``; ``g = [f0, β1, β2, β3, ...]``.
+    ``x = [d, s, (x_w | r | t | ·)]``; ``p = [v, q, ...]``; ``g = [f0, β1, β2, β3, ...]``.
+
+    ``"lambda2_log"`` is the ``"lambda2"`` problem (maximise eq. 3.2 under the RDC with margin ε) in a form
+    IPOPT solves in a few iterations even when the optimum is the RDC edge ``β3 = −ε``, where
+    ``λ2 ≈ −β1²/β3³`` grows without bound (OVRV Type I: eq. 3.7 at ``δ → τk1``): the variable
+    ``t = −ln(−β3)`` with the equality ``β3 + e^{−t} = 0`` replaces the constraint ``β3 ≤ −ε`` by the bound
+    ``t ≤ −ln ε`` (:func:`_log_bounds`), ``λ2`` is the polynomial :func:`_lam2_of_w` in ``w = e^t = −1/β3``,
+    and the objective is ``−asinh(λ2)``.  ``t ↦ −e^{−t}`` and ``asinh`` are strictly increasing, so the
+    feasible set and the maximisers are those of ``"lambda2"``; ``asinh(λ2) ≈ ln(2 β1² w³)`` grows like
+    ``3t`` near the edge instead of like ``ε⁻³``.  The optimum ``λ2`` is ``sinh(−f)``.
     """
     law = _law_cached(expr, symbols, gains, beta_exprs)
     b1, b2, b3 = law.beta
@@ -230,6 +247,12 @@ def _single_problem(expr: sp.Expr, symbols: tuple, gains: tuple, beta_exprs: tup
         p = ca.vertcat(law.v, law.q)
         f = -_lam2(b1, b2, b3)
         g = base_g
+    elif objective == "lambda2_log":
+        t = ca.SX.sym("t")  # t = −ln(−β3)
+        x = ca.vertcat(law.d, law.s, t)
+        p = ca.vertcat(law.v, law.q)
+        f = -ca.asinh(_lam2_of_w(b1, b2, ca.exp(t)))
+        g = [law.f0, b1, b2, b3 + ca.exp(-t)]
     elif objective == "hinf":
         xw = ca.SX.sym("xw")  # x = ω² ≥ 0
         x = ca.vertcat(law.d, law.s, xw)
@@ -276,6 +299,20 @@ def _problem(attacked: CarFollowingModel, objective: str) -> _Problem:
 def _rdc_bounds(margin: float) -> tuple[list, list]:
     """lbg/ubg of ``[f0, β1, β2, β3]``."""
     return [0.0, margin, margin, -np.inf], [0.0, np.inf, np.inf, -margin]
+
+
+def _log_bounds(margin: float) -> tuple[list, list, float]:
+    """lbg/ubg of ``[f0, β1, β2, β3 + e^{−t}]`` and the upper bound ``−ln ε`` of ``t`` (``"lambda2_log"``).
+
+    ``β3 = −e^{−t} ≤ −ε`` ⇔ ``t ≤ −ln ε``; needs ``ε > 0`` (with ``ε = 0`` the supremum may be infinite).
+    """
+    return [0.0, margin, margin, 0.0], [0.0, np.inf, np.inf, 0.0], -math.log(margin)
+
+
+def _log_start(b3: float, t_max: float) -> float:
+    """Start of ``t = −ln(−β3)`` from ``β3`` at the start gains (at most ``t_max``; 0 where ``β3 ≥ 0`` or NaN)."""
+    t = -math.log(-b3) if math.isfinite(b3) and b3 < 0 else 0.0
+    return min(t, t_max)
 
 
 def _solve(problem: _Problem, x0, p, lbx, ubx, lbg, ubg, lam_x0=None, lam_g0=None) -> tuple[dict, dict]:

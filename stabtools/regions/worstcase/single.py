@@ -39,7 +39,11 @@ def worst_attack(
     """The admissible attack that maximises ``λ2`` (eq. 3.2) or the peak string gain ``‖G‖∞``.
 
     maximise ``λ2(β(s, v, δ))`` over ``(δ, s)`` subject to ``f_att(s, 0, v) = 0``, ``s > 0``, the RDC with
-    margin ε (``β1 ≥ ε, β2 ≥ ε, β3 ≤ −ε``, eq. 3.1) and the bound box on ``δ``.
+    margin ε (``β1 ≥ ε, β2 ≥ ε, β3 ≤ −ε``, eq. 3.1) and the bound box on ``δ``.  When a point of the start
+    grid is admissible and ``ε > 0`` IPOPT solves the equivalent form with ``t = −ln(−β3)`` and objective
+    ``asinh λ2``, which reaches the RDC edge ``β3 = −ε`` (where ``λ2 ≈ −β1²/β3³``, e.g. eq. 3.7 at
+    ``δ = τk1 − ε``) in a few iterations; otherwise the form as written, whose infeasibility detection
+    the result relies on.
 
     With ``objective="hinf"`` the objective is ``|G(iω)|²`` with ``G = (β2 s + β1)/(s² + (β2 − β3)s + β1)``,
     maximised jointly over ``(δ, s, x)`` with ``x = ω² ∈ [0, frequency_max²]``.  The trivial stationary
@@ -87,7 +91,6 @@ def worst_attack(
     if not (math.isfinite(fmax) and fmax > 0):
         raise ParameterError(f"The 'frequency_max' parameter must be > 0. Got {frequency_max!r} instead.")
     t0 = time.perf_counter()
-    problem = pb._problem(su.attacked, objective)
     base = su.baseline()
 
     # starts: best admissible point of a coarse grid, and the box centre
@@ -103,13 +106,26 @@ def worst_attack(
     starts = [0.5 * (lo + hi)]
     if np.any(feasible):
         starts.insert(0, grid[int(np.argmax(score))])
+    # λ2 in the form conditioned for the RDC edge (see problems._single_problem) when a start is admissible
+    # (ε > 0 bounds it); without one the plain form, whose infeasibility detection the result relies on
+    conditioned = objective == "lambda2" and margin > 0 and bool(np.any(feasible))
+    problem = pb._problem(su.attacked, "lambda2_log" if conditioned else objective)
     lbx = [*lo, pb._GAP_MIN]
     ubx = [*hi, np.inf]
     if objective == "hinf":
         lbx, ubx = [*lbx, 0.0], [*ubx, fmax**2]
-    lbg, ubg = pb._rdc_bounds(margin)
+    if conditioned:
+        lbg, ubg, t_max = pb._log_bounds(margin)
+        lbx, ubx = [*lbx, -np.inf], [*ubx, t_max]
+        start_gaps, start_b, _ = su.evaluate(np.array(starts))  # gaps [m] and β of the starts at once
+    else:
+        lbg, ubg = pb._rdc_bounds(margin)
 
-    def x0(d0):
+    def x0(j):
+        d0 = starts[j]
+        if conditioned:
+            gap = float(start_gaps[j]) if np.isfinite(start_gaps[j]) else su.start_gap(d0)
+            return [*d0, gap, pb._log_start(float(start_b[j, 2]), t_max)], None, None
         x = [*d0, su.start_gap(d0)]
         if objective == "hinf":
             _, b0, _ = su.evaluate(d0)
@@ -119,14 +135,15 @@ def worst_attack(
         return x, None, None
 
     def value(status, sol, xs, lam2):
-        val = -float(sol["f"])
+        val = math.sinh(-float(sol["f"])) if conditioned else -float(sol["f"])
         if status in pb._STALLED and not (np.any(feasible) and val >= np.max(score if objective != "hinf"
                                                                         else score**2) - 1e-12):
             return None  # a stalled solve counts only when verified and no worse than the best grid point
         return val
 
-    best, statuses, iters = pb._best_start(problem, map(x0, starts), [v, *su.q], lbx, ubx, lbg, ubg,
-                                        verify=su.verify, score=value, accepted=pb._OK | pb._STALLED)
+    best, statuses, iters = pb._best_start(problem, map(x0, range(len(starts))), [v, *su.q],
+                                        lbx, ubx, lbg, ubg, verify=su.verify, score=value,
+                                        accepted=pb._OK | pb._STALLED)
     elapsed = time.perf_counter() - t0
     if best is None:
         infeasible = not np.any(feasible) and any(s in pb._INFEASIBLE for s in statuses)
