@@ -396,3 +396,31 @@ def test_nonfinite_error_of_the_earliest_step_whatever_the_ring_order(bounds):
         msgs.append(str(exc.value))
     assert msgs[0] == msgs[1]
     assert f"scenario 2 at step {alone[1]} " in msgs[0]
+
+
+def test_argument_addresses_and_group_layout_equal_the_former_code():
+    # Reference: the former conversions, kept here: arr.ctypes.data for every argument array (the fast path
+    # reads the buffer's address; read-only and empty arrays keep ctypes.data) and the law group of each
+    # ring-order slot by searchsorted over the groups' slot ranges (now the engine's vehicle ranks)
+    from stabtools.sim.api import TTC_THRESHOLDS
+    from stabtools.sim.ckernel import _array
+    from stabtools.sim.engine import _Engine
+    from stabtools.sim.kernel import _group_layout, prepare_laws
+
+    ro = np.arange(5.0)
+    ro.setflags(write=False)
+    for arr, kind in ((np.zeros(7), "f8"), (np.zeros((3, 4), np.int64)[1:], "i8"), (np.zeros(3, bool), "u1"),
+                      (np.zeros(4, np.uint8), "u1"), (np.zeros((2, 0, 3), np.float32), "rec"), (ro, "f8"),
+                      (np.zeros((2, 3)), "rec")):
+        assert _array("x", arr, kind) == arr.ctypes.data
+    for bad, kind in ((np.zeros(4)[::2], "f8"), (np.zeros(3, np.int32), "i8"), ([0.0], "f8"), (np.zeros(2), "u1")):
+        with pytest.raises(TypeError):
+            _array("x", bad, kind)
+    att = mixed_ring(N, 700.0, attack="type1", attack_params={"delta": 0.06})
+    for rings in ((mixed_ring(N, 700.0),), (att, mixed_ring(N, 700.0), att),
+                  (Ring(tuple(Vehicle(LINEAR_ACC, {"k1": 0.01 * (i % 3)}) for i in range(N)), 700.0),)):
+        eng = _Engine(rings, (), np.asarray(TTC_THRESHOLDS), 0)
+        starts = np.cumsum([0] + [p.n for p in eng.programs])
+        grp = _group_layout(eng, prepare_laws(eng, lang="c"))[0]
+        np.testing.assert_array_equal(grp, np.searchsorted(starts, eng.inv, side="right") - 1)
+        assert grp.dtype == np.intp

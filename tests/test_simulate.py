@@ -159,6 +159,37 @@ def test_one_ring_equilibrium_equals_the_batch_solve():
     assert 10 <= solved < len(rings)  # both kinds of ring are covered
 
 
+def test_one_ring_initial_state_equals_the_batch_code():
+    # Reference: _initial_batch (the former initial_state, vectorised over scenarios) on a batch of one: the
+    # one-ring path must give the same positions and speeds bit for bit and raise the same errors.
+    from stabtools.sim.initial import _batch_table, _initial_batch, _initial_one
+
+    ics = [InitialCondition(), InitialCondition(gap_noise=0.5), InitialCondition(gap_noise=0.5, seed=11),
+           InitialCondition(kind="equilibrium"), InitialCondition(kind="equilibrium", gap_noise=1.0, dip=1.5),
+           InitialCondition(speed=10.0, dip=2.0, dip_vehicle=3), InitialCondition(speed=0.0),
+           InitialCondition(speed=4.0, dip=5.0), InitialCondition(dip_vehicle=40), InitialCondition(dip_vehicle=-1),
+           InitialCondition(gap_noise=40.0), InitialCondition(speed=7.5, gap_noise=0.1, dip=7.5, dip_vehicle=39)]
+    rings = [mixed_ring(40, 1400.0), mixed_ring(40, 210.0), mixed_ring(40, 900.0, attack="type1",
+                                                                        attack_params={"delta": 0.06})]
+    for ring in rings:
+        tb = _batch_table((ring,))
+        for ic in ics:
+            for eq in (None, ring_equilibria([ring])):
+                outs = []
+                for fn in (_initial_one, lambda r, i, s, e, t: _initial_batch((r,), (i,), s, e, t)):
+                    try:
+                        outs.append(fn(ring, ic, 3, eq, tb))
+                    except Exception as exc:  # noqa: BLE001 - the two paths must raise alike
+                        outs.append((type(exc), str(exc)))
+                got, ref = outs
+                if isinstance(ref[0], type):
+                    assert got == ref
+                else:
+                    for a, b in zip(got, ref, strict=True):
+                        assert a.shape == b.shape == (1, 40)
+                        np.testing.assert_array_equal(a, b)
+
+
 @given(st.floats(0.0, 2.0), st.integers(0, 2**31 - 1))
 @settings(max_examples=15, deadline=None)
 def test_gap_noise_preserves_total_gap(noise, seed):

@@ -555,6 +555,26 @@ def _kernel_text(laws: LawSource) -> str:
     return hit
 
 
+#: The environment variables :func:`_paths` depends on (through :func:`c_compiler` and ``cache_dir``).
+_PATH_ENV = ("CC", "PATH", "STABTOOLS_CACHE_DIR", "XDG_CACHE_HOME", "HOME")
+_KERNEL_PATHS: dict[tuple, tuple] = {}
+
+
+def _kernel_paths(laws: LawSource) -> tuple[str, object]:
+    """``(C source, .so path)`` of the kernel of ``laws``: :func:`_kernel_text` and :func:`_paths`, memoised
+    per law text and the environment they read (one dictionary look-up for a set-up that repeats)."""
+    env = os.environ
+    memo = (laws.lang, laws.prelude, laws.body, *(env.get(k) for k in _PATH_ENV))
+    hit = _KERNEL_PATHS.get(memo)
+    if hit is None:
+        text = _kernel_text(laws)
+        hit = (text, _paths(text)[1])
+        if len(_KERNEL_PATHS) >= 256:
+            _KERNEL_PATHS.pop(next(iter(_KERNEL_PATHS)))
+        _KERNEL_PATHS[memo] = hit
+    return hit
+
+
 def c_kernel_is_compiled(laws: LawSource) -> bool:
     """Whether the C kernel of ``laws`` is loaded in this process or built in the on-disk cache.
 
@@ -573,7 +593,7 @@ def c_kernel_is_compiled(laws: LawSource) -> bool:
     KernelUnavailable
         If no C compiler is available.
     """
-    _, so, _ = _paths(_kernel_text(laws))
+    so = _kernel_paths(laws)[1]
     return str(so) in _LOADED or so.is_file()
 
 
@@ -622,15 +642,23 @@ _SCALAR = {"i": ctypes.c_int64, "f": ctypes.c_double, "b": ctypes.c_int64}
 _LOADED: dict[str, object] = {}
 
 
+#: The dtypes each array kind accepts ("u1": bool or uint8; "rec": the recording dtype, float32 or float64).
+_DTYPES = {"f8": (np.dtype(np.float64),), "i8": (np.dtype(np.int64),), "u1": (np.dtype(np.bool_), np.dtype(np.uint8)),
+           "rec": (np.dtype(np.float32), np.dtype(np.float64))}
+
+
 def _array(name: str, arr, want: str) -> int:
     """Address of ``arr`` after checking its dtype and C-contiguity (bool arrays pass as uint8)."""
-    if not isinstance(arr, np.ndarray) or not arr.flags.c_contiguous:
+    if not isinstance(arr, np.ndarray):
+        raise TypeError(f"C kernel argument '{name}' must be a C-contiguous ndarray")
+    flags = arr.flags
+    if not flags.c_contiguous:
         raise TypeError(f"C kernel argument '{name}' must be a C-contiguous ndarray")
     dt = arr.dtype
-    ok = (dt == np.bool_ or dt == np.uint8) if want == "u1" else (
-        dt in (np.float32, np.float64) if want == "rec" else dt == np.dtype(want))
-    if not ok:
+    if dt not in _DTYPES[want]:
         raise TypeError(f"C kernel argument '{name}' must have dtype {want}, not {dt}")
+    if flags.writeable and arr.nbytes:  # the buffer's address: a third of the cost of arr.ctypes.data
+        return ctypes.addressof(ctypes.c_char.from_buffer(arr))
     return arr.ctypes.data
 
 
@@ -641,18 +669,22 @@ def _wrap(fn):
     kinds = [kind for _, kind in _SIG]
     names = [name for name, _ in _SIG]
     idx = {name: j for j, name in enumerate(names)}
+    scalar = [k in _SCALAR for k in kinds]
+    i_rec = [idx[f"rec_{c}"] for c in "xvsa"]
+    i_hist, i_gst, i_sstd, i_thr, i_err = idx["hist"], idx["gst"], idx["sstd"], idx["thr"], idx["err"]
+    f32 = np.dtype(np.float32)
 
     def run(*args):
         if len(args) != len(_SIG):
             raise TypeError(f"run() takes {len(_SIG)} arguments ({len(args)} given)")
-        cargs = [a if k in _SCALAR else _array(n, a, k) for a, k, n in zip(args, kinds, names, strict=True)]
-        recs = [args[idx[f"rec_{c}"]] for c in "xvsa"]
-        if len({r.dtype for r in recs}) != 1:
+        cargs = [a if sc else _array(n, a, k) for a, sc, k, n in zip(args, scalar, kinds, names, strict=True)]
+        recs = [args[j] for j in i_rec]
+        rdt = recs[0].dtype
+        if any(r.dtype != rdt for r in recs[1:]):
             raise TypeError("C kernel recording buffers must share one dtype")
-        hist, gst, sstd = args[idx["hist"]], args[idx["gst"]], args[idx["sstd"]]
-        fn(*cargs, int(recs[0].dtype == np.float32), args[idx["thr"]].shape[0], hist.shape[1], gst.shape[1],
-           sstd.shape[1], recs[0].shape[1])
-        if args[idx["err"]][0] == -1:
+        fn(*cargs, int(rdt == f32), args[i_thr].shape[0], args[i_hist].shape[1], args[i_gst].shape[1],
+           args[i_sstd].shape[1], recs[0].shape[1])
+        if args[i_err][0] == -1:
             raise MemoryError("the C kernel could not allocate its scratch rows")
 
     return run
@@ -724,8 +756,7 @@ def c_kernel_for(laws: LawSource):
     """
     if np.dtype(np.intp) != np.dtype(np.int64):  # pragma: no cover - 32-bit platforms
         raise KernelUnavailable("the C kernel needs 64-bit indices")
-    text = _kernel_text(laws)
-    _, so, _ = _paths(text)
+    text, so = _kernel_paths(laws)
     hit = _LOADED.get(str(so))
     if hit is None:
         hit = _LOADED[str(so)] = _wrap(c_library(text).stk_run)

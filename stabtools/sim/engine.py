@@ -172,6 +172,7 @@ class _Engine:
         rank = np.empty(len(keys), dtype=np.intp)
         rank[np.argsort(first, kind="stable")] = np.arange(len(keys))
         vrank = rank[vgroup]
+        self.ring_group = vrank  # the law group of each vehicle, ring order (the compiled kernels' layout)
         order = np.argsort(vrank, kind="stable").astype(np.intp)
         sizes = np.bincount(vrank, minlength=len(keys))
         gstart = np.concatenate([[0], np.cumsum(sizes)])

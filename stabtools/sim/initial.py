@@ -120,6 +120,66 @@ def initial_state(rings: Sequence[Ring], initial: InitialCondition | Sequence[In
     nb, m = len(rings), rings[0].size
     ics = _per_scenario(initial, nb, "initial")
     tb = _batch_table(rings) if table is None else table
+    if nb == 1:
+        return _initial_one(rings[0], ics[0], seed, equilibria, tb)
+    return _initial_batch(rings, ics, seed, equilibria, tb)
+
+
+def _initial_one(ring, ic, seed, equilibria, tb):
+    """:func:`_initial_batch` for one ring: the same values and the same checks in the same order, with the
+    condition's fields read directly instead of as per-scenario columns."""
+    m = ring.size
+    # the column casts of _initial_batch (np.array([...], dtype=...)): the same conversions and errors
+    kind_eq = ic.kind == "equilibrium"
+    need_eq = kind_eq or ic.speed is None
+    if equilibria is None and need_eq:
+        equilibria = _equilibria((ring,), with_beta=False, table=tb)[:2]
+    if equilibria is None:
+        eq_speed, eq_gaps = math.nan, None
+    else:
+        eq_speed, eq_gaps = float(np.asarray(equilibria[0], dtype=float)[0]), np.asarray(equilibria[1], dtype=float)
+    given = math.nan if ic.speed is None else float(ic.speed)
+    if kind_eq:
+        gaps = np.array(eq_gaps[:1]) if eq_gaps is not None else np.full((1, m), math.nan)
+    else:
+        gaps = np.full((1, m), tb.free[0] / m)
+    v = eq_speed if (kind_eq or given != given) else given
+    speed = np.full((1, m), v)
+    noise = float(ic.gap_noise)
+    if noise > 0:
+        eps = np.random.default_rng([seed if ic.seed is None else ic.seed, 0]).normal(0.0, noise, m)[None]
+        eps -= eps.mean(axis=1, keepdims=True)  # as _initial_batch: the same pairwise sum
+        gaps += eps
+    dip_vehicle = int(np.array([ic.dip_vehicle], dtype=np.int64)[0])
+    dip = float(ic.dip)
+    eq_bad = need_eq and not math.isfinite(eq_speed)
+    noise_bad = noise > 0 and bool((gaps <= 0).any())
+    dv_bad = dip_vehicle < 0 or dip_vehicle >= m
+    dip_speed = float(speed[0, 0 if dv_bad else dip_vehicle])
+    dip_bad = not dv_bad and dip > 0 and dip > dip_speed
+    if eq_bad:
+        raise EquilibriumError(f"scenario 0: the ring (L = {ring.length:g} m) has no equilibrium; give "
+                               "InitialCondition(kind='uniform', speed=...) explicitly")
+    if noise_bad:
+        raise ParameterError(f"The 'gap_noise' parameter of the initial condition makes a gap <= 0 in "
+                             f"scenario 0. Got {ic.gap_noise!r} instead.")
+    if dv_bad:
+        raise ParameterError(f"The 'dip_vehicle' parameter of the initial condition must be in [0, "
+                             f"{m - 1}]. Got {ic.dip_vehicle!r} instead.")
+    if dip_bad:
+        raise ParameterError(f"The 'dip' parameter of the initial condition must be <= the initial speed "
+                             f"{dip_speed:g} m/s. Got {ic.dip!r} instead.")
+    if dip > 0:
+        speed[0, dip_vehicle] -= dip
+    step = gaps[:, 1:] + tb.veh_length[:, :-1]
+    pos = np.zeros((1, m))
+    pos[:, :-1] = np.cumsum(step[:, ::-1], axis=1)[:, ::-1]
+    return pos, speed
+
+
+def _initial_batch(rings, ics, seed, equilibria, tb):
+    """:func:`initial_state` of a batch, vectorised over its scenarios."""
+    nb, m = len(rings), rings[0].size
     first: dict[int, int] = {}
     uniq: list[InitialCondition] = []
     idx = np.empty(nb, dtype=np.intp)

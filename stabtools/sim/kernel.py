@@ -620,9 +620,13 @@ def _group_layout(eng, laws: LawSource) -> tuple:
     in the group's own order, to lay out the scheduled buffers the same way).
     """
     nb, m, n_g, n = eng.nb, eng.m, len(eng.programs), eng.n
-    starts = np.cumsum([0] + [p.n for p in eng.programs])
-    grp = (np.searchsorted(starts, eng.inv, side="right") - 1).astype(np.intp)  # group of each ring-order slot
-    counts = np.bincount(np.repeat(np.arange(nb), m) * n_g + grp, minlength=nb * n_g).reshape(nb, n_g)
+    starts = [0]
+    for p in eng.programs:
+        starts.append(starts[-1] + p.n)
+    # the group of each ring-order slot: the engine's vehicle ranks (the group whose slot range holds inv[i])
+    grp = eng.ring_group
+    key = grp if nb == 1 else np.repeat(np.arange(nb), m) * n_g + grp
+    counts = np.bincount(key, minlength=nb * n_g).reshape(nb, n_g)
     gst = np.zeros((nb, n_g + 1), np.intp)
     np.cumsum(counts, axis=1, out=gst[:, 1:])
     slots = [eng.order[starts[g]:starts[g + 1]] for g in range(n_g)]  # flat slot -> ring-order position
