@@ -123,6 +123,30 @@ def test_bisect_replayed_scalar_equals_bisect_replayed():
                 assert got == ref
 
 
+def test_scalar_sign_change_search_follows_the_list_search():
+    # Reference: _sign_change_lists (the search of bisect_replayed on a few brackets) on one bracket: the scalar
+    # transliteration must visit the same points and return the same x*, also on functions whose float sign
+    # flips back and forth (rounding noise near the root), where the path decides the result
+    from stabtools.core.roots import _sign_change_lists, _sign_change_scalar
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        root, scale, noise = rng.uniform(-5, 5), 10.0 ** rng.uniform(-3, 3), 10.0 ** rng.uniform(-18, -10)
+        lo, hi = root - rng.uniform(0, 20), root + rng.uniform(0, 20)
+        calls = [[], []]
+
+        def fun(x, log):
+            log.append(x)
+            return scale * (x - root) + noise * math.sin(1e9 * x)  # not monotone within ~noise/scale of the root
+
+        f_lo, f_hi = fun(lo, []), fun(hi, [])
+        for max_evals in (200, 5):
+            got = _sign_change_scalar(lambda x: fun(x, calls[0]), lo, hi, f_lo, f_hi, max_evals)
+            ref = _sign_change_lists(lambda xs: [fun(xs[0], calls[1])], [lo], [hi], [f_lo], [f_hi], max_evals)
+            assert calls[0] == calls[1]
+            assert got == (None if ref is None else ref[0])
+
+
 def _equilibrium_rings():
     rings = [mixed_ring(m, L, attack=att, attack_params=prm)
              for m in (5, 40, 41) for L in (6.0 * m, 25.0 * m, 35.0 * m, 80.0 * m, 400.0 * m)

@@ -217,6 +217,37 @@ def _sign_change_lists(evaluate, a, b, fa, fb, max_evals):
     return None
 
 
+def _sign_change_scalar(fun, a, b, fa, fb, max_evals):
+    """:func:`_sign_change_lists` for one bracket, written out on Python floats (the same points and the same
+    Illinois bookkeeping, without the per-bracket lists): ``x*`` or ``None`` if not converged."""
+    import math  # noqa: PLC0415
+
+    inf, nan, nextafter, isfinite, isnan = math.inf, math.nan, math.nextafter, math.isfinite, math.isnan
+    proper = fa < 0 and not fb < 0
+    xstar = a if fa >= 0 else (inf if fb < 0 else b)
+    if isnan(fb):
+        fb = inf
+    done = not proper
+    side = 0
+    for it in range(max_evals):
+        if done or b <= nextafter(a, inf):
+            return b if proper else xstar
+        den = fb - fa
+        x = a - fa * (b - a) / den if den > 0 and isfinite(den) else nan
+        if not (a < x < b) or it % 3 == 2:
+            x = 0.5 * (a + b)
+        fx = float(fun(x))
+        if fx < 0:
+            if side == -1:
+                fb *= 0.5
+            a, fa, side = x, fx, -1
+        else:
+            if side == 1:
+                fa *= 0.5
+            b, fb, side = x, (inf if isnan(fx) else fx), 1
+    return None
+
+
 def _replay(a: float, b: float, xs: float, steps: int) -> float:
     """:func:`bisect`'s ``steps`` halvings of ``[a, b]`` with the sign ``mid < xs`` (Python floats)."""
     for _ in range(steps):
@@ -269,9 +300,9 @@ def bisect_replayed_scalar(fun: Callable[[float], float], lo: float, hi: float, 
     import math  # noqa: PLC0415
 
     lo, hi, f_lo, f_hi = float(lo), float(hi), float(f_lo), float(f_hi)
-    xstar = _sign_change_lists(lambda xs: [float(fun(xs[0]))], [lo], [hi], [f_lo], [f_hi], max_evals)
+    xstar = _sign_change_scalar(fun, lo, hi, f_lo, f_hi, max_evals)
     if xstar is not None:
-        return _replay(lo, hi, xstar[0], steps)
+        return _replay(lo, hi, xstar, steps)
     for _ in range(steps):  # _halve's loop (atol = rtol = 0, trusted bracket) on one bracket
         mid = 0.5 * (lo + hi)
         if fun(mid) < 0:

@@ -283,8 +283,10 @@ def simulate(
     if not (math.isfinite(warmup) and warmup >= 0):
         raise ParameterError(f"The 'warmup' parameter must be >= 0. Got {warmup!r} instead.")
     thr = np.asarray(ttc_thresholds, dtype=float)
-    if (thr.ndim != 1 or thr.size == 0 or np.any(~np.isfinite(thr)) or np.any(thr <= 0)
-            or np.any(np.diff(thr) <= 0)):
+    tl = thr.tolist() if thr.ndim == 1 else []
+    # finite, positive and increasing (np.diff(thr) > 0), checked on the Python floats of a short array
+    if (not tl or not all(math.isfinite(t) and t > 0 for t in tl)
+            or not all(b - a > 0 for a, b in zip(tl, tl[1:]))):
         raise ParameterError(f"The 'ttc_thresholds' parameter must be increasing positive numbers. "
                              f"Got {ttc_thresholds!r} instead.")
     window = (warmup, duration) if measure is None else (float(measure[0]), float(measure[1]))
@@ -309,7 +311,10 @@ def simulate(
             if ev is not None:
                 hit = bounds.get(id(ev))
                 dt_bound[b] = hit if hit is not None else bounds.setdefault(id(ev), euler_dt_bound(ev))
-        worst = int(np.nanargmin(dt_bound)) if np.any(np.isfinite(dt_bound)) else None
+        if nb == 1:  # np.nanargmin of one value
+            worst = 0 if math.isfinite(dt_bound[0]) else None
+        else:
+            worst = int(np.nanargmin(dt_bound)) if np.any(np.isfinite(dt_bound)) else None
         if worst is not None and dt > dt_bound[worst]:
             ev = modes[worst]
             lam = ev[ev.real < 0][np.argmin(-2 * ev[ev.real < 0].real / np.abs(ev[ev.real < 0]) ** 2)]

@@ -200,18 +200,21 @@ def law_source(programs: list[_Program], states: list[dict], outs: list[np.ndarr
                 raise UnsupportedLaw(f"operand of shape {arr_.shape}")
             return names[id(arr)]
 
+        binary, unary, stmt, get = fmt["binary"], fmt["unary"], fmt["stmt"], names.get
         for func, args, dst in prog.ops:
+            # operands already named (state, temporaries, constants seen before) without the call of ref
             if func is _copy:
-                expr = ref(args[0])
-            elif func in fmt["binary"] and len(args) == 2:
-                expr = fmt["binary"][func].format(ref(args[0]), ref(args[1]))
-            elif func in fmt["unary"] and len(args) == 1:
-                expr = fmt["unary"][func].format(ref(args[0]))
+                expr = get(id(args[0])) or ref(args[0])
+            elif len(args) == 2 and func in binary:
+                a0, a1 = args
+                expr = binary[func].format(get(id(a0)) or ref(a0), get(id(a1)) or ref(a1))
+            elif len(args) == 1 and func in unary:
+                expr = unary[func].format(get(id(args[0])) or ref(args[0]))
             else:
                 raise UnsupportedLaw(f"operation {getattr(func, '__name__', func)!r} has no scalar form")
             if func not in _EXACT:
                 inexact.add(getattr(func, "__name__", str(func)))
-            body.append(fmt["stmt"].format(ref(dst), expr))
+            body.append(stmt.format(get(id(dst)) or ref(dst), expr))
         if lang == "c":
             body.insert(0, "double " + ", ".join([*(f"t{j}" for j in range(len(prog._owned))), "acc"]) + ";")
         bodies.append("\n".join(body) + "\n")

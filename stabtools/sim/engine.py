@@ -206,12 +206,18 @@ class _Engine:
             key = key_of_rank[g]
             sl = slice(int(gstart[g]), int(gstart[g + 1]))
             mem_cls = vcls[order[sl]]  # class of each member, in slot order
-            mod = tb.reps[int(mem_cls[0])].model  # the model of the group's first vehicle
-            ucls, which = np.unique(mem_cls, return_inverse=True)
+            c0 = int(mem_cls[0])
+            mod = tb.reps[c0].model  # the model of the group's first vehicle
+            if (mem_cls == c0).all():  # one class (np.unique's [c0] and all-zero inverse, without the sort)
+                ucls, which, size = [c0], None, sl.stop - sl.start
+            else:
+                ucls, which = np.unique(mem_cls, return_inverse=True)
+                ucls = ucls.tolist()
             state = {"s": self.s[sl], "dv": self.dv[sl], "v": self.v[sl]}
             static, dynamic = {}, {}
             for p in mod.params:
-                vals = np.array([tb.reps[c].params[p.name] for c in ucls.tolist()], dtype=float)[which]
+                vals = np.array([tb.reps[c].params[p.name] for c in ucls], dtype=float)
+                vals = vals.repeat(size) if which is None else vals[which]
                 if p.name in key[2]:
                     buf = vals.copy()
                     dynamic[p.name] = buf
@@ -303,19 +309,22 @@ class _Engine:
         nb, m = self.nb, self.m
         dt, n_steps, thr = st.dt, st.n_steps, self.thresholds
         death_step, dead_scen = st.death_step, st.dead_scen
-        counted = np.clip(np.minimum(death_step, n_steps + 1) - st.n_warm, 0, None)
-        win = np.clip(np.minimum(death_step - 1, st.n_m1) - st.n_m0 + 1, 0, None)
+        # integer counts: np.maximum(., 0) is np.clip(., 0, None)
+        counted = np.maximum(np.minimum(death_step, n_steps + 1) - st.n_warm, 0)
+        win = np.maximum(np.minimum(death_step - 1, st.n_m1) - st.n_m0 + 1, 0)
         vs = np.bincount(self.scen, weights=st.vsum, minlength=nb)
         with np.errstate(invalid="ignore", divide="ignore"):
             mean_speed = np.where(win > 0, vs / (np.maximum(win, 1) * m), np.nan)
         mg = np.full(nb, np.inf)
         np.minimum.at(mg, self.scen, st.min_gap)
         fx, fv = self._bm(self.x), self._bm(self.v)
-        fx[dead_scen], fv[dead_scen] = st.frozen[0][dead_scen], st.frozen[1][dead_scen]
-        mg[dead_scen] = np.minimum(mg[dead_scen], st.frozen[2][dead_scen].min(axis=1))
+        dead = np.flatnonzero(dead_scen).tolist()
+        if dead:
+            fx[dead_scen], fv[dead_scen] = st.frozen[0][dead_scen], st.frozen[1][dead_scen]
+            mg[dead_scen] = np.minimum(mg[dead_scen], st.frozen[2][dead_scen].min(axis=1))
         coll_time = np.full(nb, np.nan)
         collisions = []
-        for b in sorted(np.flatnonzero(dead_scen).tolist(), key=lambda b: (int(death_step[b]), b)):
+        for b in sorted(dead, key=lambda b: (int(death_step[b]), b)):
             t = int(death_step[b]) * dt
             coll_time[b] = t
             sb = st.frozen[2][b]

@@ -447,12 +447,19 @@ def _equilibrium_one(reps, vclass, target, iterations, with_beta):
             cap = vm if (vm != vm or vm < cap) else cap  # np.minimum: a NaN operand is the result
     gap_fns = [(k, _scalar_gap(reps[k])) for k in present]
     cls = np.full(nk, np.nan)
-    nan, inf = math.nan, math.inf
+    nan, inf, copysign = math.nan, math.inf, math.copysign
+    seen: dict[tuple, list] = {}  # the class gaps at each speed evaluated (the root is usually one of them)
+
+    def class_gaps(speed):
+        key = (speed, copysign(1.0, speed))
+        hit = seen.get(key)
+        if hit is None:
+            hit = seen[key] = [fn(speed) for _, fn in gap_fns]
+        return hit
 
     def total(speed):
         # as _equilibria_batch: NaN gaps count as inf, summed over the ring's vehicles in ring order
-        for k, fn in gap_fns:
-            x = fn(speed)
+        for (k, _), x in zip(gap_fns, class_gaps(speed)):
             cls[k] = inf if x != x else x
         return cls.take(vclass).sum().item()
 
@@ -464,8 +471,8 @@ def _equilibrium_one(reps, vclass, target, iterations, with_beta):
                                       f_lo=t_lo - target, f_hi=t_hi - target)
         speed = root if ok else nan
         safe = speed if ok else 0.0
-        for k, fn in gap_fns:
-            cls[k] = fn(safe)
+        for (k, _), x in zip(gap_fns, class_gaps(safe)):
+            cls[k] = x
         gaps = cls.take(vclass)
         resid = abs(gaps.sum().item() - target)
     scale = target if (target != target or target > 1.0) else 1.0  # np.maximum(target, 1.0)
