@@ -424,3 +424,44 @@ def test_argument_addresses_and_group_layout_equal_the_former_code():
         grp = _group_layout(eng, prepare_laws(eng, lang="c"))[0]
         np.testing.assert_array_equal(grp, np.searchsorted(starts, eng.inv, side="right") - 1)
         assert grp.dtype == np.intp
+
+
+def test_law_sources_by_layout_equal_a_fresh_generation():
+    # Reference: law_source on the engine's own compiled programs (the former prepare_laws).  A second engine of
+    # an equal batch (new ring objects) takes its source from the layout cache without compiling its programs;
+    # every field must equal the fresh generation and the scheduled buffers must be the new engine's own.
+    from stabtools.sim.api import TTC_THRESHOLDS
+    from stabtools.sim.codegen import law_source
+    from stabtools.sim.engine import _Engine
+    from stabtools.sim.kernel import prepare_laws
+
+    def batches():
+        yield (mixed_ring(N, 700.0),), ()
+        yield (mixed_ring(N, 700.0, attack="type1", attack_params={"delta": 0.06}),) * 2, (
+            ConstantSchedule("delta", 0.03),)
+        yield (mixed_ring(N, 900.0, attack="combined", attack_params={"delta": 0.02, "delta1": 0.1, "delta2": 0.1}),
+               mixed_ring(N, 700.0)), (PiecewiseUniformSchedule("delta1", lo=0.0, hi=0.2, hold=5.0),)
+        yield (Ring(tuple(Vehicle(TANH_ACC) if i % 2 else Vehicle(idm()) for i in range(N)), 700.0),), ()
+
+    thr = np.asarray(TTC_THRESHOLDS)
+    for lang in ("c", "python"):
+        for (first, scheds), (again, scheds2) in zip(batches(), batches(), strict=True):
+            prepare_laws(_Engine(first, scheds, thr, 0), lang=lang)
+            eng = _Engine(again, scheds2, thr, 0)
+            assert eng.layout_key is not None and eng._programs is None  # known layout: nothing compiled yet
+            got = prepare_laws(eng, lang=lang)
+            assert eng._programs is None
+            progs = eng.programs
+            states = [{id(view): {"s": "sk", "dv": "dk", "v": "vk"}[n] for n, view in p.state.items()} for p in progs]
+            ref = law_source(progs, states, [p.out for p in progs], [p.dynamic for p in progs], lang=lang)
+            for name in ("bodies", "heads", "prelude", "p_group", "d_group", "exact", "inexact_ops", "lang"):
+                assert getattr(got, name) == getattr(ref, name)
+            for name in ("P", "C", "po"):
+                np.testing.assert_array_equal(getattr(got, name), getattr(ref, name))
+                assert getattr(got, name).dtype == getattr(ref, name).dtype
+            assert len(got.dynamic) == len(ref.dynamic) >= len(scheds2)
+            assert all(a is b for a, b in zip(got.dynamic, ref.dynamic, strict=True))
+    # a group of several classes (per-vehicle parameters) has no layout key: compiled as before
+    mixed = Ring(tuple(Vehicle(LINEAR_ACC, {"k1": 0.01 * (i % 3)}) for i in range(N)), 700.0)
+    eng = _Engine((mixed,), (), thr, 0)
+    assert eng.layout_key is None and eng._programs is not None

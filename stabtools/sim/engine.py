@@ -36,6 +36,8 @@ from stabtools.sim.results import Collision, SimulationResult, SimulationStats
 STREAM_CHUNK_BYTES = 64 * 2**20
 #: File names of the streamed recording, in the order position, speed, gap, acceleration.
 RECORD_FILES = ("position.npy", "speed.npy", "gap.npy", "acceleration.npy")
+#: Layout keys (:attr:`_Engine.layout_key`) whose programs this process has compiled (so they compile).
+_COMPILED_LAYOUTS: dict[tuple, bool] = {}
 
 
 class _Recorder:
@@ -198,9 +200,11 @@ class _Engine:
         n = self.n
         self.x, self.v, self.s, self.dv, self.a = (np.empty(n) for _ in range(5))
         self.tmp, self.tmp2 = np.empty(n), np.empty(n)
-        self.programs: list[_Program] = []
         self.targets: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray, Param]]] = {
             p: [] for p in scheduled}
+        self.group_sizes = sizes.tolist()  # vehicles of each law group (group g: slots gstart[g]:gstart[g + 1])
+        self._specs: list[tuple] = []  # per group: _compile_law's arguments
+        layout: list[tuple | None] = []
         vcls = tb.vclass.ravel()
         for g in range(len(keys)):
             key = key_of_rank[g]
@@ -224,8 +228,40 @@ class _Engine:
                     self.targets[p.name].append((buf, order[sl], vals, p))
                 else:
                     static[p.name] = vals
+            self._specs.append((mod, state, static, dynamic, self.a[sl]))
+            # the key _compile_law builds the group's program by (law, parameter records, uniform values,
+            # scheduled and state names) and its size; only for one-class groups (uniform by construction)
+            layout.append(None if which is not None else (
+                mod.law_key, mod.params, tuple(sorted((k, float(v[0])) for k, v in static.items())),
+                tuple(sorted(dynamic)), tuple(sorted(state)), size))
+        #: The batch's law layout (None unless every group is one class): equal keys mean equal law programs,
+        #: hence equal generated kernel sources (:func:`stabtools.sim.kernel.prepare_laws` keeps those by it).
+        self.layout_key = None if any(k is None for k in layout) else tuple(layout)
+        self._programs: list[_Program] | None = None
+        if self.layout_key is None or self.layout_key not in _COMPILED_LAYOUTS:
+            self.programs  # noqa: B018 - compiled now: a law that cannot be compiled fails here, as always
+            if self.layout_key is not None:
+                if len(_COMPILED_LAYOUTS) >= 1024:
+                    _COMPILED_LAYOUTS.pop(next(iter(_COMPILED_LAYOUTS)))
+                _COMPILED_LAYOUTS[self.layout_key] = True
+
+    @property
+    def programs(self) -> list[_Program]:
+        """The compiled law program of each group (:func:`_compile_law`), built on first use for a layout this
+        process has compiled before (a run of the compiled kernels whose sources are known never needs them)."""
+        if self._programs is None:
             with np.errstate(all="ignore"):
-                self.programs.append(_compile_law(mod, state, static, dynamic, self.a[sl]))
+                self._programs = [_compile_law(*spec) for spec in self._specs]
+        return self._programs
+
+    def dynamic_buffers(self) -> list[np.ndarray]:
+        """The scheduled-parameter buffers, group by group in parameter order (``LawSource.dynamic``'s order).
+
+        Returns
+        -------
+        list of ndarray
+        """
+        return [buf for spec in self._specs for buf in spec[3].values()]
 
     # ---------------------------------------------------------------------------------------------
     def _apply_schedules(self, t, step, keys):

@@ -45,6 +45,7 @@ numba is imported only when a kernel is built.
 
 from __future__ import annotations
 
+import copy
 import importlib.util
 import os
 import pathlib
@@ -586,15 +587,32 @@ def prepare_laws(eng, lang: str = "python") -> LawSource:
     """
     if any(isinstance(sc, CallableSchedule) for sc in eng.schedules):
         raise KernelUnavailable("a CallableSchedule (a Python function of t) is evaluated by the numpy engine")
+    memo = None if eng.layout_key is None else (lang, eng.layout_key)
+    hit = None if memo is None else _SOURCES.get(memo)
+    if hit is not None:  # the same programs: the same statements and constants, this engine's scheduled buffers
+        out = copy.copy(hit)
+        out.dynamic = eng.dynamic_buffers()
+        return out
     states, outs, dynamics = [], [], []
     for prog in eng.programs:
         states.append({id(view): {"s": "sk", "dv": "dk", "v": "vk"}[str(sym)] for sym, view in prog.state.items()})
         outs.append(prog.out)
         dynamics.append(prog.dynamic)
     try:
-        return law_source(eng.programs, states, outs, dynamics, lang=lang)
+        src = law_source(eng.programs, states, outs, dynamics, lang=lang)
     except UnsupportedLaw as exc:
         raise KernelUnavailable(f"the law cannot be compiled: {exc}") from None
+    if memo is not None:
+        if len(_SOURCES) >= 256:
+            _SOURCES.pop(next(iter(_SOURCES)))
+        _SOURCES[memo] = copy.copy(src)
+        _SOURCES[memo].dynamic = []
+    return src
+
+
+#: Generated law statements by (language, engine layout key): an engine whose groups have the same laws,
+#: parameter values, scheduled names and sizes compiles to the same programs, hence the same source.
+_SOURCES: dict[tuple, LawSource] = {}
 
 
 def _schedule_bounds(eng, n_steps: int, dt: float) -> list[int]:
@@ -619,10 +637,10 @@ def _group_layout(eng, laws: LawSource) -> tuple:
     slots, whose results the kernel discards) and ``slots`` (the ring-order positions of each group's members,
     in the group's own order, to lay out the scheduled buffers the same way).
     """
-    nb, m, n_g, n = eng.nb, eng.m, len(eng.programs), eng.n
+    nb, m, n_g, n = eng.nb, eng.m, len(eng.group_sizes), eng.n
     starts = [0]
-    for p in eng.programs:
-        starts.append(starts[-1] + p.n)
+    for size in eng.group_sizes:
+        starts.append(starts[-1] + size)
     # the group of each ring-order slot: the engine's vehicle ranks (the group whose slot range holds inv[i])
     grp = eng.ring_group
     key = grp if nb == 1 else np.repeat(np.arange(nb), m) * n_g + grp
