@@ -482,7 +482,7 @@ def test_size_argument_overrides_report_size():
         load_spec(REPORTS / "paper.toml", size="huge")
 
 
-# -- warnings: outside the admissible set (RDC, eq. 3.1), run continues --------------------------------------
+# -- warnings: outside the admissible set (RDC, eq. 3.1), the analyses keep it ----------------------------------
 
 
 def test_type1_delta_beyond_rdc_warns_with_path():
@@ -495,6 +495,9 @@ def test_type1_delta_beyond_rdc_warns_with_path():
     ) as record:
         spec = load(text, check=True)
     assert len(record) == 1  # 0.12 is admissible
+    assert str(record[0].message).endswith(  # every analysis that takes constant values, in report order
+        "; analyses.mixed_ring, analyses.simulations, analyses.ttc_table, analyses.fundamental_diagrams, "
+        "analyses.prediction_vs_simulation and analyses.energy still include it")
     assert len(spec.attacks[0].settings) == 2  # and the run continues with both values
 
 
@@ -510,12 +513,16 @@ def test_piecewise_schedule_corners_warn():
 
 def test_no_equilibrium_warns():
     # Type I on OVRV: s_e = η + (τ − δ/k1) v (issue 3); at the unattacked ring speed v* ≈ 13.9 m/s and
-    # δ = 0.3, s_e = 21.51 − 3.5·13.9 < 0.
-    text = "[[attacks]]\nattack = 'type1'\ndelta = 0.3"
+    # δ = 0.3, s_e = 21.51 − 3.5·13.9 < 0.  Only the analytic mixed-ring scan uses it here: a warning (a
+    # simulation from its missing ring equilibrium is an error: tests/test_spec_physical.py).
+    text = "[[attacks]]\nattack = 'type1'\ndelta = 0.3\n[analyses]\nmixed_ring = true\n" + "".join(
+        f"{a} = false\n" for a in ("simulations", "ttc_table", "fundamental_diagrams", "prediction_vs_simulation",
+                                    "energy"))
     with pytest.warns(
         SpecWarning,
         match=r"^attacks\[0\]\.delta: delta = 0\.3 is outside the admissible set: "
-        r"the attacked ACC has no equilibrium gap",
+        r"the attacked ACC has no equilibrium gap at the ring's equilibrium speed 13\.92 m/s; "
+        r"analyses\.mixed_ring still includes it$",
     ):
         load(text, check=True)
 

@@ -17,7 +17,7 @@ from stabtools.regions.sets import attacked_lambda2_grid
 from stabtools.report import verdicts as V
 from stabtools.report.blocks import ComparisonRow, Section, Table, Text
 from stabtools.report.context import report_figure as _fig
-from stabtools.sim.api import InitialCondition, PiecewiseUniformSchedule, simulate
+from stabtools.sim.api import InitialCondition, PiecewiseUniformSchedule, ring_equilibria, simulate
 from stabtools.studies.fundamental import type1_fundamental_diagrams, type2_fundamental_diagrams
 from stabtools.studies.trajectories import type1_trajectories, type2_trajectories
 from stabtools.studies.ttc import PAPER_TABLE2, ttc_table
@@ -46,16 +46,10 @@ def initial_condition(spec) -> InitialCondition:
     Returns
     -------
     InitialCondition
-        For :func:`~stabtools.sim.api.simulate`'s ``initial=``.
+        For :func:`~stabtools.sim.api.simulate`'s ``initial=``: :meth:`Scenario.initial_condition
+        <stabtools.report.spec.Scenario.initial_condition>`, the start the spec's checks verified.
     """
-    sim = spec.simulation
-    speed = None if sim.initial_speed == "equilibrium" else float(sim.initial_speed)
-    pert = sim.perturbation
-    if pert.kind == "speed_dip":
-        return InitialCondition(kind="uniform", speed=speed, dip=pert.amplitude, dip_vehicle=pert.vehicle)
-    if pert.kind == "gap_noise":
-        return InitialCondition(kind="uniform", speed=speed, gap_noise=pert.amplitude, seed=sim.seed)
-    return InitialCondition(kind="uniform", speed=speed)
+    return spec.initial_condition()
 
 
 def ring_factory(spec, attack) -> Callable:
@@ -537,7 +531,12 @@ def _section_energy(ctx) -> Section:
         labels = [", ".join(f"{k}={v:g}" for k, v in setting.items()) for setting, _ in pairs]
         rings = [spec.ring_at()] + [ring for _, ring in pairs]
         res = simulate(rings, initial=initial_condition(spec), energy=model, engine=ENGINE, **common)
-        calm = simulate(rings, initial=InitialCondition(kind="equilibrium"), energy=model, check_dt=False,
+        # The calm runs start at each ring's equilibrium: a setting whose attacked ring has none (simulated from
+        # an explicit simulation.initial_speed) has no oscillation share.
+        settled = np.isfinite(ring_equilibria(rings)[0])
+        calm_of = np.cumsum(settled) - 1  # scenario b's index in the calm batch
+        calm = simulate(rings if settled.all() else [r for r, ok in zip(rings, settled, strict=True) if ok],
+                        initial=InitialCondition(kind="equilibrium"), energy=model, check_dt=False,
                         engine=ENGINE, **common)
         unit = res.energy_summary(0)["per_100km_unit"]
         base = res.energy_summary(0)["ring"]["per_100km"]
@@ -547,7 +546,8 @@ def _section_energy(ctx) -> Section:
         for b, label in enumerate(labels, start=1):
             es = res.energy_summary(b)
             ch = res.energy_change(res, scenario=b, reference_scenario=0)
-            osc = res.energy_change(calm, scenario=b, reference_scenario=b)["ring"]
+            osc = (res.energy_change(calm, scenario=b, reference_scenario=int(calm_of[b]))["ring"] if settled[b]
+                   else None)
             collided = bool(res.collided[b])
             if not collided:  # a collided ring froze at its collision: its figures cover less time
                 ring_change[label] = ch["ring"]
@@ -555,7 +555,7 @@ def _section_energy(ctx) -> Section:
             for c in cfg.classes:
                 changes[c].append(ch.get(c, float("nan")))
             rows.append((label, es["ring"]["per_100km"], 100 * ch["ring"],
-                         *[100 * ch.get(c, float("nan")) for c in cfg.classes], 100 * osc,
+                         *[100 * ch.get(c, float("nan")) for c in cfg.classes], None if osc is None else 100 * osc,
                          "yes" if collided else "no"))
         header = ("setting", f"ring [{unit}]", "ring Δ [%]", *[f"{c} Δ [%]" for c in cfg.classes],
                   "oscillation share [%]", "collided")
@@ -569,6 +569,10 @@ def _section_energy(ctx) -> Section:
         if crashed:
             verdicts.append(f"{', '.join(crashed)} collided before the horizon; their figures (table) cover only the "
                             "time before the collision and are left out of the ranges.")
+        unsettled = [lbl for lbl, ok in zip(labels, settled[1:], strict=True) if not ok]
+        if unsettled:
+            verdicts.append(f"{', '.join(unsettled)} {'has' if len(unsettled) == 1 else 'have'} no equilibrium (the "
+                            f"runs start at {sim.initial_speed:g} m/s): no oscillation share (—).")
         if att.attack == "type1":
             delta_of = {lbl: s_["delta"] for lbl, (s_, _) in zip(labels, pairs, strict=True)}
             positive = {k: v for k, v in ring_change.items() if delta_of[k] > 0}

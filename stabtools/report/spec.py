@@ -8,9 +8,11 @@ regeneration in tests).
 
 Validation never clips: an unknown key, a wrong type, a missing required value, an impossible ring or a custom
 expression the safe parser rejects raises :class:`~stabtools.core.errors.SpecError` with a one-line message
-that starts with the key path, e.g. ``attacks[1].delta1: must be > -1. Got -1.5 instead.``  An attack value
-outside the admissible set (the rational-driving constraints of the attacked ACC, eq. 3.1) only warns
-(:class:`SpecWarning`), since a user may want to simulate it.
+that starts with the key path, e.g. ``attacks[1].delta1: must be > -1. Got -1.5 instead.``  So does an attack
+setting that a simulation analysis would start from an equilibrium the attacked ring does not have (or from a
+speed below the speed dip), before any analysis runs.  An attack value outside the admissible set (the
+rational-driving constraints of the attacked ACC, eq. 3.1) only warns (:class:`SpecWarning`), since a user may
+want to simulate it; the warning names the analyses that still include it.
 
 Array indices in key paths are 0-based (``attacks[0]`` is the first ``[[attacks]]`` table).
 
@@ -22,8 +24,9 @@ error format) → ``spec_analyses`` (the ``[analyses.*]`` / ``[report]`` datacla
 section dataclasses, re-exporting ``spec_analyses``: every default, unit and constraint) → ``spec_sections``
 (section readers) → ``spec`` (this module) → ``schema`` (the Markdown schema of ``reports/README.md``).
 
-May import: :mod:`stabtools.core`, :mod:`stabtools.models`, :mod:`stabtools.linear`, numpy and the spec modules
-above it in that list.
+May import: :mod:`stabtools.core`, :mod:`stabtools.models`, :mod:`stabtools.linear`, :mod:`stabtools.sim.initial`
+(the simulator's initial condition and batched ring equilibria, sympy-free), numpy and the spec modules above it
+in that list.
 
 References
 ----------
@@ -70,6 +73,7 @@ from stabtools.report.spec_sections import (
 )
 from stabtools.report.spec_types import *  # noqa: F403  (re-exported: the section dataclasses, schema constants)
 from stabtools.report.spec_types import BASE_SIZE, SCHEMA_VERSION, AttackSpec
+from stabtools.sim.initial import InitialCondition, ring_equilibria
 
 __all__ = ["SpecWarning", *spec_types.__all__, "Scenario", "load_spec", "default_spec_path"]
 
@@ -190,6 +194,26 @@ class Scenario:
         if kind not in cache:
             cache[kind] = attack_model(self.acc_model, kind)
         return cache[kind]
+
+    def initial_condition(self) -> InitialCondition:
+        """The simulation sections' initial condition: uniform gaps (``ring.initial_gap``) plus the perturbation.
+
+        Returns
+        -------
+        InitialCondition
+            For :func:`~stabtools.sim.api.simulate`'s ``initial=``: ``kind="uniform"`` at
+            ``simulation.initial_speed`` [m/s] (``"equilibrium"``: ``speed=None``, the ring's equilibrium speed
+            v*), with the ``speed_dip`` amplitude [m/s] on one vehicle, the ``gap_noise`` amplitude [m] (seeded
+            by ``simulation.seed``) or no perturbation.
+        """
+        sim = self.simulation
+        speed = None if sim.initial_speed == "equilibrium" else float(sim.initial_speed)
+        pert = sim.perturbation
+        if pert.kind == "speed_dip":
+            return InitialCondition(kind="uniform", speed=speed, dip=pert.amplitude, dip_vehicle=pert.vehicle)
+        if pert.kind == "gap_noise":
+            return InitialCondition(kind="uniform", speed=speed, gap_noise=pert.amplitude, seed=sim.seed)
+        return InitialCondition(kind="uniform", speed=speed)
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
@@ -530,8 +554,131 @@ def _physical_checks(scenario: Scenario) -> None:
         eq = ring_equilibrium(scenario.ring_at())
     except EquilibriumError as exc:
         raise _error("ring", str(exc)) from None
-    speed = eq.speed
+    _start_checks(scenario)
+    _admissibility_warnings(scenario, eq.speed)
+
+
+def _setting_path(i: int, a: AttackSpec) -> str:
+    return f"attacks[{i}]" + (f".{a.params[0]}" if len(a.params) == 1 else "")
+
+
+def _setting_text(setting: Mapping[str, float]) -> str:
+    return ", ".join(f"{p} = {_num(v)}" for p, v in setting.items())
+
+
+def _join(items) -> str:
+    items = list(dict.fromkeys(items))
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+#: How a simulation start uses a setting's ring: from the spec's initial condition (``simulation.initial_speed``)
+#: or from the ring's equilibrium whatever the initial speed.
+_START, _EQUILIBRIUM = "start", "equilibrium"
+
+
+def _simulated_settings(scenario: Scenario) -> dict:
+    """Every constant attack setting a section simulates or linearises at its ring's equilibrium, with its uses.
+
+    Mirrors what the sections run (``stabtools.report.simsections``, the long-run claims of
+    ``stabtools.report.sections``): ``{(attack index, setting index): (setting, ring, uses)}``, ``uses`` a list of
+    ``(how, analysis label, where to leave the attack out)`` with ``how`` :data:`_START` (the spec's initial
+    condition, :meth:`Scenario.initial_condition`) or :data:`_EQUILIBRIUM` (the ring's equilibrium in any case).
+    The rings are the sections' own, :meth:`Scenario.ring_at`.  A piecewise-uniform schedule starts from zero
+    gains (the unattacked ACC), whose ring the ``ring`` check already solved; the fundamental diagrams start a
+    ring without an equilibrium at rest (``stabtools.studies.fundamental``): neither is listed.
+    """
+    an, cmp = scenario.analyses, scenario.report.paper_comparison
+    index = {a.name: i for i, a in enumerate(scenario.attacks)}
+    out: dict = {}
+
+    def add(names, how, label, where, keep=lambda a: True):
+        for name in names:
+            i = index[name]
+            a = scenario.attacks[i]
+            if not keep(a):
+                continue
+            for j, setting in enumerate(a.settings):
+                if (i, j) not in out:
+                    out[i, j] = (setting, scenario.ring_at(a, setting), [])
+                out[i, j][2].append((how, label, where))
+
+    sims = an.simulations.attacks
+    if an.simulations.enabled:
+        add(sims, _START, "analyses.simulations", "analyses.simulations.attacks")
+    if an.ttc_table.enabled:
+        add(an.ttc_table.attacks, _START, "analyses.ttc_table", "analyses.ttc_table.attacks")
+        if cmp and an.ttc_table.attacks:  # the sensitivity study: the first Type I simulations attack
+            first = next((n for n in sims if scenario.attacks[index[n]].attack == "type1"), None)
+            if first is not None:
+                add((first,), _START, "the sensitivity study of analyses.ttc_table", "analyses.simulations.attacks")
+    if an.energy.enabled:
+        add(an.energy.attacks, _START, "analyses.energy", "analyses.energy.attacks")
+    if an.prediction_vs_simulation.enabled:
+        add(an.prediction_vs_simulation.attacks, _EQUILIBRIUM, "analyses.prediction_vs_simulation",
+            "analyses.prediction_vs_simulation.attacks")
+    if an.mixed_ring.enabled:  # a Type I attack is scanned (NaN where no equilibrium); the others analysed
+        add(an.mixed_ring.attacks, _EQUILIBRIUM, "analyses.mixed_ring", "analyses.mixed_ring.attacks",
+            keep=lambda a: a.attack != "type1")
+        if cmp:  # the long-run claims: each simulations setting's growth rate (analyze_ring) and its long run
+            label = "the long-run claims of analyses.mixed_ring (report.paper_comparison)"
+            for how in (_EQUILIBRIUM, _START):
+                add(sims, how, label, "analyses.simulations.attacks",
+                    keep=lambda a: not a.stochastic and set(a.params) in ({"delta"}, {"delta1", "delta2"}))
+    return out
+
+
+def _start_checks(scenario: Scenario) -> None:
+    """Every simulated attack setting has the start its sections need (before any work; batched, sympy-free).
+
+    A start from the equilibrium (``simulation.initial_speed = "equilibrium"``, or a section that starts at or
+    linearises about the equilibrium) needs the attacked ring's uniform-flow equilibrium
+    (:func:`~stabtools.sim.initial.ring_equilibria`, the simulator's own solver, on all those rings at once), and a
+    speed dip no larger than its equilibrium speed, as :func:`~stabtools.sim.initial.initial_state` requires.
+    """
+    ic = scenario.initial_condition()
+    from_eq = ic.kind == "equilibrium" or ic.speed is None  # as stabtools.sim.initial.initial_state
+    todo = sorted((k, v) for k, v in _simulated_settings(scenario).items()  # spec order: the first is reported
+                  if from_eq or any(how == _EQUILIBRIUM for how, _, _ in v[2]))
+    if not todo:
+        return
+    speeds, _ = ring_equilibria([ring for _, (_, ring, _) in todo])
+    for ((i, _), (setting, _, uses)), v in zip(todo, speeds.tolist(), strict=True):
+        a = scenario.attacks[i]
+        head = f"{_setting_text(setting)}: the attacked ring"
+        starts = [label for how, label, _ in uses if how == _START] if from_eq else []
+        always = [(label, where) for how, label, where in uses if how == _EQUILIBRIUM]
+        start = [label for label in starts if label not in {lb for lb, _ in always}]
+        if not np.isfinite(v):
+            why, fix = [], []
+            if always:
+                why.append(f"which is needed by {_join(label for label, _ in always)}")
+                fix.append(f"leave '{a.name}' out of {_join(where for _, where in always)}")
+            if start:
+                why.append(f"{'and' if always else 'so'} simulation.initial_speed = \"equilibrium\" gives "
+                           f"{_join(start)} no start")
+                fix.append("give simulation.initial_speed in m/s")
+            raise _error(_setting_path(i, a), f"{head} has no equilibrium, {', '.join(why)}; "
+                                              f"{' and '.join(fix)}{', or' if always else ' or'} drop the setting")
+        if starts and ic.dip > v:
+            raise _error(_setting_path(i, a), (
+                f"{head}'s equilibrium speed {v:.4g} m/s is below the speed dip simulation.perturbation.amplitude "
+                f"= {_num(ic.dip)} m/s, so simulation.initial_speed = \"equilibrium\" gives {_join(starts)} no "
+                "start; give a smaller amplitude, simulation.initial_speed in m/s or drop the setting"))
+
+
+def _users(scenario: Scenario) -> dict[str, list[str]]:
+    """Attack name → the enabled analyses that list it (``analyses.<name>``)."""
+    out: dict[str, list[str]] = {a.name: [] for a in scenario.attacks}
+    for name in scenario.analyses.enabled():
+        for attack in getattr(getattr(scenario.analyses, name), "attacks", ()):
+            out[attack].append(f"analyses.{name}")
+    return out
+
+
+def _admissibility_warnings(scenario: Scenario, speed: float) -> None:
+    """Warn for each attack setting outside the admissible set at the unattacked ring's equilibrium ``speed``."""
     acc = scenario.acc_model
+    users = _users(scenario)
     for i, a in enumerate(scenario.attacks):
         settings = list(a.settings)
         if a.stochastic:  # the corners of the box the process draws from
@@ -546,23 +693,26 @@ def _physical_checks(scenario: Scenario) -> None:
         with np.errstate(all="ignore"):
             gap = np.asarray(equilibrium_gap(model, speed, params, strict=False), dtype=float)
             beta = betas(model, np.where(np.isfinite(gap), gap, 1.0), speed, params)
-        path = f"attacks[{i}]" + (f".{a.params[0]}" if len(a.params) == 1 else "")
+        path = _setting_path(i, a)
         where = f"at the ring's equilibrium speed {speed:.4g} m/s"
+        used = users[a.name]
+        then = (f"{_join(used)} still {'includes' if len(used) == 1 else 'include'} it" if used
+                else "no analysis uses it")
         for j, s in enumerate(settings):
-            text = ", ".join(f"{p} = {_num(v)}" for p, v in s.items())
+            text = _setting_text(s)
             if not np.isfinite(gap.flat[j] if gap.ndim else gap) or gap.flat[j] <= 0:
                 warnings.warn(
                     f"{path}: {text} is outside the admissible set: the attacked ACC has no "
-                    f"equilibrium gap {where}; continuing",
+                    f"equilibrium gap {where}; {then}",
                     SpecWarning,
-                    stacklevel=4,
+                    stacklevel=5,
                 )
                 continue
             rdc = rational_driving(*np.broadcast_to(beta, (len(settings), 3))[j])
             if not rdc.ok:
                 warnings.warn(
                     f"{path}: {text} is outside the admissible set: {rdc} for the attacked ACC "
-                    f"{where}; continuing",
+                    f"{where}; {then}",
                     SpecWarning,
-                    stacklevel=4,
+                    stacklevel=5,
                 )

@@ -251,6 +251,14 @@ def _simulation(t: _Table, ring: RingSpec) -> SimulationSpec:
             f"must be < ring.initial_gap ({_num(ring.initial_gap)} m) for gap "
             f"noise. Got {_num(amplitude)} instead.",
         )
+    if kind == "speed_dip" and not isinstance(initial, str) and amplitude > initial:
+        # the dipped vehicle would start below 0 m/s (stabtools.sim.initial.initial_state rejects it); the
+        # equilibrium start's own speeds are checked with the attacked rings (spec._start_checks)
+        raise _error(
+            p.sub("amplitude"),
+            f"must be <= simulation.initial_speed ({_num(initial)} m/s) for a speed dip. Got {_num(amplitude)} "
+            "instead.",
+        )
     return SimulationSpec(
         dt, duration, scheme, warmup, record_every, seed, initial, PerturbationSpec(kind, vehicle, amplitude)
     )
