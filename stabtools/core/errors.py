@@ -61,7 +61,8 @@ class PathError(StabtoolsError, OSError):
 
 
 class SpecWarning(UserWarning):
-    """A spec value is legal but outside the admissible set (e.g. violates the RDC); the run continues."""
+    """A spec value is legal but outside the admissible set (e.g. violates the RDC); the analyses that use it
+    still run (the message names them)."""
 
 
 class ConvergenceWarning(UserWarning):
