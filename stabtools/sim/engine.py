@@ -300,9 +300,9 @@ class _Engine:
         x, v = self.x, self.v
         x[:] = x0.ravel()[self.order]
         v[:] = v0.ravel()[self.order]
-        if np.any(~np.isfinite(x)) or np.any(~np.isfinite(v)):
+        if not (np.isfinite(x).all() and np.isfinite(v).all()):
             raise SimulationError("non-finite initial state")
-        if np.any((v < 0) | (v > v_max)):
+        if v.min() < 0 or v.max() > v_max:  # finite here: the same test as np.any((v < 0) | (v > v_max))
             raise ParameterError(f"The initial speeds must lie in [0, v_max = {v_max:g}] m/s.")
         st = SimpleNamespace()
         st.dt, st.n_steps, st.scheme, st.v_max, st.accel_bounds = dt, n_steps, scheme, v_max, accel_bounds

@@ -405,22 +405,19 @@ def _equilibria_unique(reps, vclass, target, iterations, with_beta):
     return _equilibria_batch(reps, vclass, target, iterations, with_beta)
 
 
-def _scalar_gap(veh):
-    """``v -> s_e(v)`` [m] of one vehicle class for a Python float ``v``: ``_gap_function(veh)`` on the
-    one-element array ``[v]`` (the same law evaluation), its validity mask in Python."""
+def _scalar_gap(veh, num, args):
+    """``(v, [v]) -> s_e(v)`` [m] of one vehicle class for a Python float ``v`` and the one-element array
+    ``[v]``: ``_gap_function(veh)`` on that array (the same law evaluation), its validity mask in Python.
+    ``num`` is the class's :func:`law_numerics`, ``args`` its parameter values in model order."""
     model = veh.model
-    num = law_numerics(model)
     if num.gap is None:
         root = _gap_function(veh)
-        return lambda speed: float(root(np.array([speed]))[0])
+        return lambda speed, v: float(root(v)[0])
     func = num.gap
-    values = model.resolve(veh.params)
-    args = tuple(values[n] for n in model.param_names)
-    vmax = math.inf if model.max_speed_param is None else float(values[model.max_speed_param])
+    vmax = math.inf if model.max_speed_param is None else float(args[model.param_names.index(model.max_speed_param)])
     f8, nan, inf = np.dtype(np.float64), math.nan, math.inf
 
-    def gap(speed):
-        v = np.array([speed])
+    def gap(speed, v):
         s = func(v, *args)
         if type(s) is np.ndarray and s.shape == (1,) and s.dtype == f8:
             x = s.item()
@@ -445,7 +442,8 @@ def _equilibrium_one(reps, vclass, target, iterations, with_beta):
         if veh.model.max_speed_param is not None:
             vm = float(veh.params[veh.model.max_speed_param])
             cap = vm if (vm != vm or vm < cap) else cap  # np.minimum: a NaN operand is the result
-    gap_fns = [(k, _scalar_gap(reps[k])) for k in present]
+    laws = {k: (law_numerics(reps[k].model), reps[k].model.values(reps[k].params)) for k in present}
+    gap_fns = [(k, _scalar_gap(reps[k], *laws[k])) for k in present]
     cls = np.full(nk, np.nan)
     nan, inf, copysign = math.nan, math.inf, math.copysign
     seen: dict[tuple, list] = {}  # the class gaps at each speed evaluated (the root is usually one of them)
@@ -454,7 +452,8 @@ def _equilibrium_one(reps, vclass, target, iterations, with_beta):
         key = (speed, copysign(1.0, speed))
         hit = seen.get(key)
         if hit is None:
-            hit = seen[key] = [fn(speed) for _, fn in gap_fns]
+            v = np.array([speed])  # the array every class's law sees (as the batch path's speed array)
+            hit = seen[key] = [fn(speed, v) for _, fn in gap_fns]
         return hit
 
     def total(speed):
@@ -483,14 +482,14 @@ def _equilibrium_one(reps, vclass, target, iterations, with_beta):
     beta = None
     if with_beta:
         cb = np.empty((nk, 3))
-        for k, _ in gap_fns:
-            veh = reps[k]
-            g = cls[k]
-            with np.errstate(all="ignore"):
+        sv = np.array([safe])
+        with np.errstate(all="ignore"):
+            for k, _ in gap_fns:
+                num, args = laws[k]
+                g = cls[k]
                 # LawNumerics.betas on one-element arrays: (β1, β2, β3), each broadcast to shape (1,)
-                out = law_numerics(veh.model).beta(np.array([1.0 if g != g else g]), np.array([safe]),
-                                                   *veh.model.values(veh.params))
-            cb[k] = [float(np.asarray(b, dtype=float).reshape(-1)[0]) for b in out]
+                out = num.beta(np.array([1.0 if g != g else g]), sv, *args)
+                cb[k] = [b if type(b) is float else float(np.asarray(b, dtype=float).reshape(-1)[0]) for b in out]
         beta = cb[vclass][None]
         if not ok:
             beta[:] = nan
@@ -710,7 +709,7 @@ def euler_dt_bound(eigenvalues: np.ndarray) -> float:
     """
     lam = np.asarray(eigenvalues, dtype=complex)
     stable = lam.real < 0
-    if not np.any(stable):
+    if not stable.any():
         return math.inf
     lam = lam[stable]
-    return float(np.min(-2.0 * lam.real / np.abs(lam) ** 2))
+    return float((-2.0 * lam.real / np.abs(lam) ** 2).min())

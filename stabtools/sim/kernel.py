@@ -569,6 +569,11 @@ def kernel_for(laws: LawSource):
 def prepare_laws(eng, lang: str = "python") -> LawSource:
     """The generated law statements of an engine's groups.
 
+    Generated once per language and engine layout (:attr:`_Engine.layout_key`: the laws, uniform parameter
+    values, scheduled names and sizes of one-class groups, which decide the programs and so the text and the
+    constants) and kept: a later engine of an equal layout gets the same statements and constant arrays with its
+    own scheduled buffers, without compiling its numpy programs.
+
     Parameters
     ----------
     eng : stabtools.sim.engine._Engine
