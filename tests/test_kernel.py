@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from stabtools.core.errors import ParameterError
+from stabtools.linear.ring import mixed_ring
 from stabtools.sim.api import CallableSchedule, InitialCondition, simulate
 from stabtools.sim.ckernel import c_available
 from stabtools.sim.kernel import KernelUnavailable, numba_available
@@ -60,7 +61,6 @@ def test_numba_streamed_recording_and_energy(tmp_path, monkeypatch):
 
 
 def test_callable_schedule_falls_back_and_says_so():
-    from stabtools.linear.ring import mixed_ring
 
     ring = mixed_ring(N, 1000.0, attack="type1", attack_params={"delta": 0.0})
     sched = CallableSchedule(param="delta", func=lambda t: 0.01)
@@ -86,6 +86,7 @@ def test_auto_compiles_a_new_kernel_only_for_large_runs(monkeypatch):
     rings = exact_batch()
     kw = dict(duration=10.0, engine="auto", check_dt=False)
     monkeypatch.setattr(api, "c_kernel_is_compiled", lambda laws: False)
+    monkeypatch.setattr(api, "c_kernel_requested_before", lambda laws: False)  # every call a first request
     monkeypatch.setattr(api, "kernel_is_compiled", lambda laws: False)
     small = simulate(rings, **kw)
     assert small.engine == "numpy" and "c kernel for these laws is not compiled yet" in small.engine_note
@@ -98,6 +99,29 @@ def test_auto_compiles_a_new_kernel_only_for_large_runs(monkeypatch):
     monkeypatch.setattr(api, "AUTO_C_COMPILE_STEPS", 3e4)
     monkeypatch.setattr(api, "c_kernel_is_compiled", lambda laws: True)
     assert simulate(rings, **kw).engine == "c"
+
+
+@needs_c
+def test_auto_compiles_a_small_run_s_kernel_when_the_same_laws_come_back(tmp_path, monkeypatch):
+    # a command repeated by a user: the first small run takes numpy (not worth a build), the second request of
+    # the same laws builds the C kernel, later ones find it compiled; the floats are the same throughout
+    import stabtools.sim.ckernel as ck
+
+    monkeypatch.setenv("STABTOOLS_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(ck, "_LOADED", {})
+    monkeypatch.setattr(ck, "_PATHS", {})
+    ring = mixed_ring(10, 350.0, acc_every=0)  # one law: a one-group kernel (the quickest build)
+    kw = dict(duration=20.0, engine="auto", check_dt=False, initial=InitialCondition(dip=1.0))
+    first = simulate(ring, **kw)
+    assert first.engine == "numpy" and "so does the next run of these laws" in first.engine_note
+    assert not list((tmp_path / "kernels").glob("*.so"))
+    second = simulate(ring, **kw)
+    assert second.engine == "c" and list((tmp_path / "kernels").glob("*.so"))
+    third = simulate(ring, **kw)
+    assert third.engine == "c"
+    for res in (second, third):
+        np.testing.assert_array_equal(res.final_speed, first.final_speed)
+        np.testing.assert_array_equal(res.final_position, first.final_position)
 
 
 @needs_numba

@@ -69,7 +69,7 @@ import numpy as np
 from stabtools.core.errors import ParameterError, StabilityWarning
 from stabtools.core.limits import Limits, check_seconds, check_simulation, simulation_seconds
 from stabtools.linear.ring import Ring
-from stabtools.sim.ckernel import c_kernel_is_compiled, c_loop
+from stabtools.sim.ckernel import c_kernel_is_compiled, c_kernel_requested_before, c_loop
 from stabtools.sim.energy import VTCPEM, VTCPFM, resolve_energy_model
 from stabtools.sim.engine import _Engine
 from stabtools.sim.initial import (
@@ -210,7 +210,8 @@ def simulate(
         :class:`CallableSchedule` always runs numpy under ``"auto"``, and so does a run too small to pay for
         compiling a kernel that is not compiled yet: fewer than :data:`AUTO_C_COMPILE_WORK` vehicle-steps and
         :data:`AUTO_C_COMPILE_STEPS` steps for the C kernel (:data:`AUTO_COMPILE_WORK`,
-        :data:`AUTO_COMPILE_STEPS` for numba's).  ``"eager"``: as ``"auto"``, but compiles a missing kernel
+        :data:`AUTO_COMPILE_STEPS` for numba's), unless it is the second run of the same laws (the C kernel is
+        then compiled: a repeated command pays the build once; :func:`~stabtools.sim.ckernel.c_kernel_requested_before`).  ``"eager"``: as ``"auto"``, but compiles a missing kernel
         whatever the run's size (for a caller that runs many small batches of the same laws, such as the
         report; the results are the same, the engines being bit-identical where ``"auto"`` compiles).
     record_dtype : {"float64", "float32"}
@@ -410,10 +411,12 @@ def _choose_engine(eng: _Engine, engine: str, *, work: float = 0.0, steps: float
     for name in [engine] if explicit else ["c", "numba"]:
         try:
             compiled, make = _kernel_backend(eng, name, laws)
-            if engine == "auto" and small[name] and not compiled:
+            if engine == "auto" and small[name] and not compiled and not (
+                    name == "c" and c_kernel_requested_before(laws("c"))):
+                again = " (so does the next run of these laws)" if name == "c" else ""
                 skipped.append(f"the {name} kernel for these laws is not compiled yet and this run ({work:.3g} "
                                f"vehicle-steps, {steps:.3g} steps) is too small to pay for compiling it; "
-                               f"engine='{name}' compiles it (once, cached on disk)")
+                               f"engine='{name}' compiles it (once, cached on disk){again}")
                 continue
             check(name, compile=not compiled)
             loop = make()

@@ -597,6 +597,39 @@ def c_kernel_is_compiled(laws: LawSource) -> bool:
     return str(so) in _LOADED or so.is_file()
 
 
+def c_kernel_requested_before(laws: LawSource) -> bool:
+    """Whether an earlier run asked for the C kernel of ``laws``; records this request (a marker file beside the
+    kernel's ``.so`` in the on-disk cache) for the next one.
+
+    ``engine="auto"`` leaves a missing kernel uncompiled for a run too small to pay for the build, but compiles
+    it when the same laws come back (a user repeating a command): the second request pays the build once and
+    every later one runs compiled.
+
+    Parameters
+    ----------
+    laws : LawSource
+        Generated law loops (``lang="c"``).
+
+    Returns
+    -------
+    bool
+        ``True`` if a marker existed (some earlier process or call requested this kernel).
+
+    Raises
+    ------
+    KernelUnavailable
+        If no C compiler is available.
+    """
+    marker = _kernel_paths(laws)[1].with_suffix(".requested")
+    if marker.is_file():
+        return True
+    try:
+        _atomic_write(marker, b"")
+    except OSError:  # a read-only cache: every run is a first request
+        pass
+    return False
+
+
 def _atomic_write(path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
