@@ -152,7 +152,9 @@ def test_a_warm_simulate_process_never_imports_sympy_and_repeats_the_cold_number
     assert cold == "True 0"  # the first process derives the artefacts (and stores them)
     assert warm == "False 0"  # the second loads them: no sympy
     a, b = (json.loads(r.stdout) for r in runs)
-    assert a == b  # bit-identical figures, cold or warm
+    # bit-identical figures, cold or warm (the second run may build and run the C kernel, bit-identical too)
+    assert {k: v for k, v in a.items() if not k.startswith("engine")} == \
+        {k: v for k, v in b.items() if not k.startswith("engine")}
 
 
 _CUSTOM = ("import sys, json, stabtools as st; "
