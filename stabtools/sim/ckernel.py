@@ -48,7 +48,7 @@ from stabtools.sim.kernel import KernelUnavailable, cache_dir, kernel_loop
 
 __all__ = ["CFLAGS", "c_available", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_library", "c_loop"]
 
-_TEMPLATE_VERSION = "c3"
+_TEMPLATE_VERSION = "c4"
 #: Flags of every kernel compile (``-mprefer-vector-width=512`` was measured and not kept: no faster on the
 #: AVX-512 development machine, see docs/bench.rst).
 CFLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno", "-fPIC", "-shared", "-std=c99")
@@ -400,7 +400,16 @@ _ONE_GROUP = """{
     }
 }
 """
-_GROUP = """{  /* group {g}: its members only when they are few, else every vehicle and a select */
+_LEAD = """if (lead == {g}) {  /* group {g}, the ring's largest: every vehicle, unconditionally (a vector loop) */
+{HEAD}    for (int64_t k = 0; k < m; k++) {
+        const double sk = s[k], dk = dv[k], vk = Vb[k];
+        (void)sk; (void)dk; (void)vk;
+{BODY}
+        a[k] = acc;
+    }
+}
+"""
+_GROUP = """if (lead != {g}) {  /* group {g}: its members only when they are few, else every vehicle and a select */
 {HEAD}    const int64_t ng = gcnt[{g}];
     if (4 * ng <= m) {
         const int64_t *ix = gidx + {g} * m;
@@ -435,20 +444,37 @@ for (int64_t g = 0; g < {G}; g++)
         gidx[g * m + fill[g]++] = k;
     }
 }
+/* the largest group, if it holds more than a quarter of the ring, runs first on every vehicle without a select
+   (the other groups then overwrite their own members): its loop vectorises, a select's does not */
+int64_t lead = 0;
+for (int64_t g = 1; g < {G}; g++)
+    if (gcnt[g] > gcnt[lead])
+        lead = g;
+if (4 * gcnt[lead] <= m)
+    lead = -1;
 """
 
 
 def _law_loops(laws: LawSource) -> str:
-    """The law section of ``stk_run`` (unindented): one loop per law group.  With several groups, a group with at
-    most a quarter of the ring's vehicles is evaluated on its members only (their ring positions, listed once
+    """The law section of ``stk_run`` (unindented): one loop per law group.  With several groups, the ring's
+    largest group, when it holds more than a quarter of the vehicles, is evaluated first on every vehicle and
+    stored unconditionally (a loop the compiler vectorises; a select in the loop keeps it scalar); then each
+    other group with at most a quarter of the vehicles on its members only (their ring positions, listed once
     per ring), a larger one as in the numba kernel (:func:`stabtools.sim.kernel._law_loops`): on every vehicle,
-    kept (a select) where the vehicle belongs to it.  Either way each member's operations are the same."""
-    one = len(laws.bodies) == 1
-    blocks = [(_ONE_GROUP if one else _GROUP).replace("{g}", str(g))
-              .replace("{HEAD}", textwrap.indent(h, " " * 4))
-              .replace("{BODY}", textwrap.indent(b.rstrip("\n"), " " * (8 if one else 12)))
-              for g, (h, b) in enumerate(zip(laws.heads, laws.bodies, strict=True))]
-    return "".join(blocks)
+    kept (a select) where the vehicle belongs to it.  Either way each member's operations are the same, and
+    every vehicle's final acceleration is its own group's."""
+    pairs = list(enumerate(zip(laws.heads, laws.bodies, strict=True)))
+    if len(pairs) == 1:
+        h, b = pairs[0][1]
+        return _ONE_GROUP.replace("{HEAD}", textwrap.indent(h, " " * 4)).replace(
+            "{BODY}", textwrap.indent(b.rstrip("\n"), " " * 8))
+
+    def block(template: str, g: int, h: str, b: str, depth: int) -> str:
+        return (template.replace("{g}", str(g)).replace("{HEAD}", textwrap.indent(h, " " * 4))
+                .replace("{BODY}", textwrap.indent(b.rstrip("\n"), " " * depth)))
+
+    return "".join([*(block(_LEAD, g, h, b, 8) for g, (h, b) in pairs),
+                    *(block(_GROUP, g, h, b, 12) for g, (h, b) in pairs)])
 
 
 def _c_text(laws: LawSource) -> str:
