@@ -379,3 +379,25 @@ def test_packaged_spec_source_does_not_depend_on_the_install_path(tmp_path):
     assert _source_label(packaged) == "stabtools/data/paper.toml"
     other = tmp_path / "mine.toml"
     assert _source_label(str(other)) == str(other)
+
+
+def test_sensitivity_study_takes_the_first_type1_ttc_attack(monkeypatch):
+    # the study varies δ: a TTC table whose first attack is Type II (δ1, δ2) used to fail with KeyError 'delta'
+    import stabtools.report.simsections as simsections
+    from stabtools.report.context import ReportContext
+    from stabtools.report.spec import load_spec
+
+    only_t2 = load_spec(TINY + '[analyses.ttc_table]\nattacks = ["t2"]\n')
+    section = simsections._sensitivity_block(ReportContext(only_t2))
+    assert "No Type I TTC sweep" in section.blocks[0].markdown
+    seen = {}
+
+    def fake(sim_deltas, ttc_deltas, *args, **kwargs):
+        seen["ttc"] = list(ttc_deltas)
+        raise RuntimeError("stop: the arguments are what this test checks")
+
+    monkeypatch.setattr(simsections, "sensitivity", fake)
+    both = load_spec(TINY + '[analyses.ttc_table]\nattacks = ["t2", "t1"]\n')
+    with pytest.raises(RuntimeError, match="stop"):
+        simsections._sensitivity_block(ReportContext(both))
+    assert seen["ttc"] == [0.0, 0.1]  # t1's δ values (TINY)

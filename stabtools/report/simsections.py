@@ -307,10 +307,13 @@ def _process_ttc(ctx, att, cfg, followers: bool, summary) -> Table:
 def _sensitivity_block(ctx) -> Section:
     spec = ctx.spec
     sim = spec.simulation
+    # the study varies the Type I gain δ of the trajectories and of the TTC sweep: the first Type I attack of each
     att = next((spec.attack(n) for n in spec.analyses.simulations.attacks if spec.attack(n).attack == "type1"), None)
-    ttc_att = next((spec.attack(n) for n in spec.analyses.ttc_table.attacks), None)
+    ttc_att = next((spec.attack(n) for n in spec.analyses.ttc_table.attacks if spec.attack(n).attack == "type1"),
+                   None)
     if att is None or ttc_att is None:
-        return Section("Sensitivity to the unstated choices", (Text("No Type I simulation in this spec."),))
+        missing = "Type I simulation" if att is None else "Type I TTC sweep (analyses.ttc_table)"
+        return Section("Sensitivity to the unstated choices", (Text(f"No {missing} in this spec."),))
     short = min(300.0, sim.duration)
     horizons = ((short, min(100.0, 0.5 * short)), (max(1800.0, sim.duration), max(300.0, sim.warmup)))
     r = spec.ring
