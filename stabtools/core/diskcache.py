@@ -17,7 +17,14 @@ import os
 import pathlib
 import tempfile
 
-__all__ = ["cache_dir", "read_record", "write_record", "source_hash"]
+__all__ = ["cache_dir", "read_record", "write_record", "source_hash", "prune", "MAX_RECORDS", "PRUNE_EVERY"]
+
+#: Records kept per store (``$STABTOOLS_CACHE_MAX_RECORDS`` overrides): a sweep of many separate calls with
+#: distinct parameter values writes one small record per value, so the oldest are removed past this count.
+MAX_RECORDS = 20_000
+#: A process checks a store's size after every this many of its writes to it.
+PRUNE_EVERY = 200
+_WRITES: dict[str, int] = {}
 
 
 def cache_dir() -> pathlib.Path:
@@ -134,4 +141,52 @@ def write_record(store: str, key: str, record: dict) -> bool:
             raise
     except (OSError, ValueError, TypeError):
         return False
+    n = _WRITES[store] = _WRITES.get(store, 0) + 1
+    if n % PRUNE_EVERY == 0:
+        prune(store)
     return True
+
+
+def prune(store: str, max_records: int | None = None) -> int:
+    """Remove the oldest records (by modification time) of ``store`` once it holds more than ``max_records``,
+    down to three quarters of that; best effort (a record another process removes first is skipped).
+
+    Parameters
+    ----------
+    store : str
+        Sub-directory of :func:`cache_dir`.
+    max_records : int, optional
+        The cap (default ``$STABTOOLS_CACHE_MAX_RECORDS``, else :data:`MAX_RECORDS`).
+
+    Returns
+    -------
+    int
+        Records removed.
+    """
+    if max_records is None:
+        try:
+            max_records = int(os.environ.get("STABTOOLS_CACHE_MAX_RECORDS", MAX_RECORDS))
+        except ValueError:
+            max_records = MAX_RECORDS
+    root = cache_dir() / store
+    try:
+        entries = [e for e in os.scandir(root) if e.name.endswith(".json")]
+    except OSError:
+        return 0
+    if len(entries) <= max(0, max_records):
+        return 0
+    dated = []
+    for e in entries:
+        try:
+            dated.append((e.stat().st_mtime_ns, e.path))
+        except OSError:
+            continue
+    dated.sort()
+    removed = 0
+    for _, path in dated[: len(dated) - (3 * max(0, max_records)) // 4]:
+        try:
+            os.unlink(path)
+            removed += 1
+        except OSError:
+            continue
+    return removed
