@@ -17,7 +17,8 @@ import os
 import pathlib
 import tempfile
 
-__all__ = ["cache_dir", "read_record", "write_record", "source_hash", "prune", "MAX_RECORDS", "PRUNE_EVERY"]
+__all__ = ["cache_dir", "atomic_write", "read_record", "write_record", "source_hash", "prune", "MAX_RECORDS",
+           "PRUNE_EVERY"]
 
 #: Records kept per store (``$STABTOOLS_CACHE_MAX_RECORDS`` overrides): a sweep of many separate calls with
 #: distinct parameter values writes one small record per value, so the oldest are removed past this count.
@@ -77,6 +78,40 @@ def source_hash(files: tuple[str, ...], packages: tuple[str, ...] = ()) -> str:
     return h.hexdigest()
 
 
+def atomic_write(path: pathlib.Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory moved into place: a reader sees
+    the old file or the whole new one, and concurrent writers are safe (the directory is created if missing).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        Destination.
+    data : bytes
+        Content.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    OSError
+        If the directory or the file cannot be written (the temporary file is removed).
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
 def _path(store: str, key: str) -> pathlib.Path:
     return cache_dir() / store / f"{key}.json"
 
@@ -124,21 +159,9 @@ def write_record(store: str, key: str, record: dict) -> bool:
     bool
         Whether the record was written.
     """
-    path = _path(store, key)
     try:
         text = json.dumps({**record, "key": key}, allow_nan=False, separators=(",", ":"))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        atomic_write(_path(store, key), text.encode("utf-8"))
     except (OSError, ValueError, TypeError):
         return False
     n = _WRITES[store] = _WRITES.get(store, 0) + 1

@@ -47,15 +47,13 @@ from __future__ import annotations
 
 import copy
 import importlib.util
-import os
 import pathlib
 import sys
-import tempfile
 import textwrap
 
 import numpy as np
 
-from stabtools.core.diskcache import cache_dir
+from stabtools.core.diskcache import atomic_write, cache_dir
 from stabtools.core.errors import SimulationError
 from stabtools.sim.codegen import LawSource, UnsupportedLaw, law_source
 from stabtools.sim.energy_models import _kernel_coefficients
@@ -457,11 +455,7 @@ def _first_call(run, args, key) -> None:
 def _write_once(path: pathlib.Path, text: str) -> None:
     if path.exists() and path.read_text() == text:
         return  # unchanged: keep the mtime numba's cache index is stamped with
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    atomic_write(path, text.encode())
 
 
 _ONE_GROUP = """{HEAD}for k in range(m):
