@@ -100,12 +100,16 @@ class _Program:
             nb = np.empty(self.n)
             sub[id(b)] = nb
             owned.append(nb)
-        new = object.__new__(_Program)
-        new.n, new.out, new.state, new.static, new.dynamic = self.n, out, state, static, dynamic
+        ops = [(f, tuple(sub.get(id(a), a) for a in args), sub.get(id(o), o)) for f, args, o in self.ops]
+        return _Program._of(ops, owned, state, static, dynamic, out)
+
+    @classmethod
+    def _of(cls, ops, owned, state, static, dynamic, out) -> _Program:
+        """A program of given operations on given buffers (no sympy walk): a rebound copy or a stored one."""
+        new = object.__new__(cls)
+        new.n, new.out, new.state, new.static, new.dynamic = out.shape[0], out, state, static, dynamic
         new.varying = set(state) | set(dynamic)
-        new.ops = [(f, tuple(sub.get(id(a), a) for a in args), sub.get(id(o), o)) for f, args, o in self.ops]
-        new._memo = {}
-        new._owned = owned
+        new.ops, new._memo, new._owned = ops, {}, owned
         return new
 
     # -- helpers -----------------------------------------------------------------------------------
@@ -304,7 +308,7 @@ _WINNER: dict[tuple, int] = {}
 _BUILT: dict[tuple, _Program] = {}
 _REUSE_MAX_VEHICLES = 4096
 
-#: Version of the stored program layout (:meth:`_Program.to_data`).
+#: Version of the stored program layout (:func:`_to_data`).
 PROGRAM_FORMAT = 1
 #: ufuncs a stored program may call, by name (``copy``: :func:`_copy`).
 _FUNCS: dict[str, object] = {
@@ -365,13 +369,8 @@ def _from_data(data: dict, state, static, dynamic, out) -> _Program:
             return out
         raise ValueError(f"operand {r!r}")
 
-    prog = object.__new__(_Program)
-    prog.n, prog.out, prog.state, prog.static, prog.dynamic = n, out, state, static, dynamic
-    prog.varying = set(state) | set(dynamic)
-    prog.ops = [(_FUNCS[f], tuple(deref(a) for a in args), deref(dst)) for f, args, dst in data["ops"]]
-    prog._memo = {}
-    prog._owned = owned
-    return prog
+    ops = [(_FUNCS[f], tuple(deref(a) for a in args), deref(dst)) for f, args, dst in data["ops"]]
+    return _Program._of(ops, owned, state, static, dynamic, out)
 
 
 def _compile_law(model: CarFollowingModel, state, static, dynamic, out) -> _Program:
