@@ -280,7 +280,6 @@ def _derive(model: CarFollowingModel) -> tuple[LawNumerics, dict | None]:
         else:
             args, tree = _tree_of(cf.func)
             record["gap"] = {"args": list(args), "tree": tree}
-        json.dumps(record, allow_nan=False)
         return _from_record(record, model), record
     except (_Unsupported, ValueError, TypeError):
         gap = cf.func

@@ -373,6 +373,38 @@ def _from_data(data: dict, state, static, dynamic, out) -> _Program:
     return _Program._of(ops, owned, state, static, dynamic, out)
 
 
+def program_key(model: CarFollowingModel, state, static, dynamic, *, uniform: bool = False) -> tuple:
+    """What a group's program depends on: the law, its parameter records, each parameter's value (a float when
+    uniform over the group, else the values' bytes), the scheduled and the state names.  Equal keys give the
+    same operations (:func:`_compile_law` reuses programs by it, the engine its layouts' kernel sources).
+
+    Parameters
+    ----------
+    model : CarFollowingModel
+        The group's law.
+    state, static, dynamic : dict
+        The group's state views, parameter values and scheduled buffers by name (as :func:`_compile_law`).
+    uniform : bool, default False
+        The caller knows every parameter is uniform over the group (one vehicle class): the first values are
+        taken without the check.
+
+    Returns
+    -------
+    tuple
+        Hashable.
+    """
+    if uniform:
+        values = [(name, float(vals[0])) for name, vals in static.items()]
+    else:
+        values = []
+        for name, vals in static.items():
+            flat = np.asarray(vals, dtype=float).reshape(-1)
+            same = flat.size and np.all(flat == flat[0])
+            values.append((name, float(flat[0]) if same else np.ascontiguousarray(flat).tobytes()))
+    values.sort(key=lambda u: u[0])
+    return model.law_key, model.params, tuple(values), tuple(sorted(dynamic)), tuple(sorted(state))
+
+
 def _compile_law(model: CarFollowingModel, state, static, dynamic, out) -> _Program:
     """The law of ``model`` as a program on the group's buffers, by name: ``state`` ``{"s", "dv", "v"}`` views,
     ``static`` per-vehicle parameter values, ``dynamic`` scheduled parameter buffers, ``out`` the accelerations.
@@ -382,14 +414,8 @@ def _compile_law(model: CarFollowingModel, state, static, dynamic, out) -> _Prog
     loaded from the on-disk cache (``programs/``, keyed as :mod:`stabtools.linear.numerics` keys a law, plus
     the values), else built from sympy (and stored).
     """
-    uniform = []
-    for name, vals in static.items():
-        arr = np.asarray(vals, dtype=float)
-        flat = arr.reshape(-1)
-        same = flat.size and np.all(flat == flat[0])
-        uniform.append((name, float(flat[0]) if same else np.ascontiguousarray(flat).tobytes()))
-    uniform.sort(key=lambda u: u[0])
-    key = (model.law_key, model.params, tuple(uniform), tuple(sorted(dynamic)), tuple(sorted(state)))
+    key = program_key(model, state, static, dynamic)
+    uniform = key[2]
     small = out.shape[0] <= _REUSE_MAX_VEHICLES
     built = _BUILT.get((key, out.shape[0])) if small else None
     if built is not None and built.state.keys() == state.keys() and built.dynamic.keys() == dynamic.keys():

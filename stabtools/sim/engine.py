@@ -27,7 +27,7 @@ from stabtools.core.errors import ParameterError, SimulationError
 from stabtools.linear.ring import ATTACKED
 from stabtools.linear.numerics import law_numerics
 from stabtools.models.laws import Param
-from stabtools.sim.compiler import _compile_law, _Program
+from stabtools.sim.compiler import _compile_law, _Program, program_key
 from stabtools.sim.energy import EnergyResult
 from stabtools.sim.initial import _batch_table
 from stabtools.sim.results import Collision, SimulationResult, SimulationStats
@@ -229,11 +229,8 @@ class _Engine:
                 else:
                     static[p.name] = vals
             self._specs.append((mod, state, static, dynamic, self.a[sl]))
-            # the key _compile_law builds the group's program by (law, parameter records, uniform values,
-            # scheduled and state names) and its size; only for one-class groups (uniform by construction)
-            layout.append(None if which is not None else (
-                mod.law_key, mod.params, tuple(sorted((k, float(v[0])) for k, v in static.items())),
-                tuple(sorted(dynamic)), tuple(sorted(state)), size))
+            # the key _compile_law builds the group's program by, and its size; only for one-class groups
+            layout.append(None if which is not None else (program_key(mod, state, static, dynamic, uniform=True), size))
         #: The batch's law layout (None unless every group is one class): equal keys mean equal law programs,
         #: hence equal generated kernel sources (:func:`stabtools.sim.kernel.prepare_laws` keeps those by it).
         self.layout_key = None if any(k is None for k in layout) else tuple(layout)
