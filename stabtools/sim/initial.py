@@ -17,6 +17,7 @@ import numpy as np
 
 from stabtools.core.errors import EquilibriumError, ParameterError
 from stabtools.core.roots import bisect_replayed, bisect_replayed_scalar
+from stabtools.core.seeds import normal_rows
 from stabtools.linear.equilibrium import numeric_gap
 from stabtools.linear.numerics import law_numerics
 from stabtools.linear.ring import EQUILIBRIUM_RTOL, Ring, ring_jacobian
@@ -210,15 +211,15 @@ def _initial_batch(rings, ics, seed, equilibria, tb):
     if noisy.size:
         seeds = col(lambda ic: seed if ic.seed is None else ic.seed, object)
         draws: dict[tuple, int] = {}
-        rows, use = [], np.empty(noisy.size, dtype=np.intp)
+        use = np.empty(noisy.size, dtype=np.intp)
         for j, b in enumerate(noisy.tolist()):
             key = (seeds[b], noise[b])
             k = draws.get(key)
             if k is None:
-                k = draws[key] = len(rows)
-                rows.append(np.random.default_rng([seeds[b], 0]).normal(0.0, noise[b], m))
+                k = draws[key] = len(draws)
             use[j] = k
-        eps = np.array(rows)
+        # default_rng([seed, 0]).normal(0, noise, m) per distinct key, the batch's seeds hashed at once
+        eps = np.array(normal_rows([s for s, _ in draws], [sc for _, sc in draws], m))
         eps -= eps.mean(axis=1, keepdims=True)  # row by row the same pairwise sum as eps_b.mean()
         gaps[noisy] += eps[use]
     dip_vehicle = col(lambda ic: ic.dip_vehicle, np.int64)
