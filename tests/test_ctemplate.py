@@ -1,0 +1,125 @@
+"""The C kernel's lane section (:mod:`stabtools.sim.ctemplate`): runs of ``LANES`` rings with the same law layout,
+side by side in vector lanes, double-buffered, with their rare work after the pass.
+
+Reference throughout: the numpy engine (``engine="numpy"``), bit for bit (every law here is correctly rounded),
+on batches large enough that the lanes run (``LANES`` or more rings of one layout), with leftover rings, other
+layouts between them and collisions, so both the lanes and the ring loop run in the same call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stabtools.core.errors import SimulationError
+from stabtools.linear.ring import Ring, Vehicle, mixed_ring
+from stabtools.models.laws import custom_model, idm
+from stabtools.sim.api import ConstantSchedule, InitialCondition, PiecewiseUniformSchedule, simulate
+from stabtools.sim.ckernel import c_available
+from stabtools.sim.ctemplate import LANES
+
+pytestmark = pytest.mark.skipif(not c_available(), reason="no C compiler (cc, gcc or clang)")
+
+from tests.test_ckernel import EXACT_KW, LINEAR_ACC, N, assert_same, exact_batch  # noqa: E402
+
+
+def lane_batch(reps: int = LANES + 3):
+    """Each ring of :func:`exact_batch` ``reps`` times in a row (one run of lanes and a few leftover rings per
+    layout), then the first ``LANES - 1`` of each interleaved (no run long enough: the ring loop)."""
+    rings = exact_batch()
+    return [r for r in rings for _ in range(reps)] + [r for _ in range(LANES - 1) for r in rings[:2]]
+
+
+def ics_for(rings, **kw):
+    return [InitialCondition(seed=k, **kw) for k in range(len(rings))]
+
+
+@pytest.mark.parametrize("scheme", ["euler", "ballistic"])
+def test_lanes_bit_identical_with_clamps_collisions_ttc_and_recording(scheme):
+    rings = lane_batch()
+    kw = dict(EXACT_KW, initial=ics_for(rings, speed=10.0, gap_noise=0.5, dip=3.0))
+    ref = simulate(rings, engine="numpy", scheme=scheme, **kw)
+    res = simulate(rings, engine="c", scheme=scheme, **kw)
+    reps = LANES + 3
+    collided = ref.collided[4 * reps:5 * reps]
+    assert collided.all() and not ref.collided[:reps].any()  # a whole run of lanes collides, one does not
+    assert ref.stats.speed_clamped.sum() > 0 and ref.stats.accel_clamped.sum() > 0
+    assert ref.stats.ttc_below.sum() > 0
+    assert_same(ref, res)
+
+
+@pytest.mark.parametrize("bounds", [None, (-3.0, 1.5), (0.05, 2.0)])
+def test_lanes_without_recording_and_frozen_rings_clamped(bounds):
+    # (0.05, 2): nobody can brake, the short rings collide and their zero acceleration is clamped and counted
+    rings = lane_batch()
+    kw = dict(duration=120.0, accel_bounds=bounds, stats_every=0.5, check_dt=False,
+              initial=ics_for(rings, gap_noise=0.4))
+    assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
+
+
+@pytest.mark.parametrize("case", range(4))
+def test_lanes_random_settings_bit_identical(case):
+    # randomised ring sizes, steps, schemes, clamps, periods, thresholds and windows, as the ring loop's test
+    rng = np.random.default_rng(2000 + case)
+    m = int(rng.choice([2, 3, 7, 9, 17, 40]))
+    kinds = (dict(attack="type1", attack_params={"delta": float(rng.uniform(-0.1, 0.3))}),
+             dict(attack="type2", attack_params={"delta1": float(rng.uniform(-0.3, 0.5)),
+                                                 "delta2": float(rng.uniform(-0.5, 0.5))}),
+             dict(acc=LINEAR_ACC, acc_every=2), dict(acc_every=0, hdv=idm()))
+    rings = [mixed_ring(m, float(rng.uniform(12.0, 60.0)) * m, **kw) for kw in kinds for _ in range(LANES + 1)]
+    dt = float(rng.choice([0.05, 0.1, 0.25]))
+    duration = dt * int(rng.integers(50, 300))
+    thr = np.sort(rng.choice(np.arange(1, 40) / 4.0, size=int(rng.integers(1, 7)), replace=False))
+    kw = dict(duration=duration, dt=dt, scheme=str(rng.choice(["euler", "ballistic"])),
+              v_max=float(rng.uniform(12.0, 35.0)), check_dt=False, ttc_thresholds=tuple(thr.tolist()),
+              accel_bounds=(None if rng.random() < 0.4
+                            else (-float(rng.uniform(1.0, 6.0)), float(rng.uniform(0.5, 3.0)))),
+              record_every=None if rng.random() < 0.3 else dt * int(rng.integers(1, 30)),
+              stats_every=None if rng.random() < 0.2 else dt * int(rng.integers(1, 30)),
+              warmup=float(rng.uniform(0.0, duration / 2)),
+              initial=ics_for(rings, speed=float(rng.uniform(5.0, 12.0)), gap_noise=float(rng.uniform(0.0, 1.0)),
+                              dip=float(rng.uniform(0.0, 4.0))))
+    assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
+
+
+def test_lanes_per_vehicle_parameters_schedules_and_chunks():
+    # per-vehicle constants (P) differ within and between the rings of a run; a per-scenario schedule (D) changes
+    # every 5 s, so the kernel runs in chunks and the lanes gather and scatter at each
+    rings = [Ring(tuple(Vehicle(LINEAR_ACC, {"k1": 0.04 + 0.01 * ((i + b) % 3)}) if i % 2 else Vehicle(idm())
+                        for i in range(N)), 700.0 + 10.0 * b) for b in range(LANES + 2)]
+    kw = dict(duration=80.0, initial=ics_for(rings, gap_noise=0.3), check_dt=False, record_every=0.5)
+    assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
+    att = [mixed_ring(N, 1000.0, attack="type1", attack_params={"delta": 0.0})] * (LANES + 1)
+    for sched in (PiecewiseUniformSchedule(param="delta", lo=-0.1, hi=0.1, hold=5.0, per_scenario=True),
+                  ConstantSchedule(param="delta", value=0.08, start=20.0, stop=60.0)):
+        kw = dict(duration=100.0, schedule=sched, initial=ics_for(att, gap_noise=0.3), scheme="ballistic")
+        assert_same(simulate(att, engine="numpy", **kw), simulate(att, engine="c", **kw))
+
+
+@pytest.mark.parametrize("model", ["vt-cpfm", "vt-cpem"])
+def test_lanes_energy_bit_identical(model):
+    rings = [mixed_ring(N, 900.0, attack="type1", attack_params={"delta": 0.04})] * (LANES + 2)
+    kw = dict(duration=100.0, energy=model, measure=(10.0, 90.0), initial=ics_for(rings, dip=2.0, gap_noise=0.2),
+              check_dt=False)
+    ref, res = simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw)
+    assert_same(ref, res)
+    assert ref.energy.total.sum() > 0
+    for f in ("total", "distance", "time"):
+        np.testing.assert_array_equal(getattr(res.energy, f), getattr(ref.energy, f), err_msg=f)
+
+
+@pytest.mark.parametrize("bounds", [None, (-5.0, 5.0)])
+def test_lanes_nonfinite_error_is_the_numpy_engines(bounds):
+    # a run of LANES rings whose law turns NaN (ring 3 first: its leader slows most): the same error, step,
+    # scenario and vehicle
+    bad = custom_model("k*log(s - 20)", {"k": 1.0})  # NaN once a gap drops below 20 m
+    good = custom_model("0*s + c", {"c": 0.0})
+    rings = [Ring((Vehicle(bad), Vehicle(good)), 60.0)] * (LANES + 1)
+    ics = [InitialCondition(speed=5.0, dip=1.0 + 2.0 * (b == 3), dip_vehicle=1) for b in range(LANES + 1)]
+    msgs = []
+    for engine in ("numpy", "c"):
+        with pytest.raises(SimulationError) as exc:
+            simulate(rings, duration=20, initial=ics, check_dt=False, accel_bounds=bounds, engine=engine)
+        msgs.append(str(exc.value))
+    assert msgs[0] == msgs[1]
+    assert "scenario 3 " in msgs[0]
