@@ -18,13 +18,13 @@ def _state(rings=3, n=10, length=350.0):
     return x, v, np.array([i % 5 == 0 for i in range(n)])
 
 
-@pytest.mark.parametrize("source", ["_YARD_C", "_YARD_CVEC"])
+@pytest.mark.parametrize("source", ["_YARD_C", "_YARD_CVEC", "_YARD_CLANE"])
 def test_c_yardsticks_follow_the_plain_python_loop(source):
     # Independent computation: _paper_ring_euler in Python floats (the plain-loop baseline, IDM/OVRV written out
-    # by hand). The C loop is the same statements (bit for bit); the vectorised one multiplies by reciprocals
-    # and keeps one law by a select, so it agrees to rounding over 300 steps of the paper ring
-    x0, v0, acc = _state()
-    rings, n = 3, 10
+    # by hand). The C loop is the same statements (bit for bit); the vectorised and the lane ones multiply by
+    # reciprocals (the lane one on 16 rings side by side), so they agree to rounding over 300 steps
+    rings, n = (16 if source == "_YARD_CLANE" else 3), 10
+    x0, v0, acc = _state(rings=rings)
     ref_x, ref_v = x0.tolist(), v0.tolist()
     B._paper_ring_euler(ref_x, ref_v, acc.tolist(), [0.0] * n, rings, n, 350.0, 5.0, 300, 0.1, 30.0)
     x, v = x0.copy(), v0.copy()

@@ -269,8 +269,81 @@ void yard(double *X, double *V, const uint8_t *acc, double *a, int64_t nb, int64
 """
 
 
+#: The same ring, laws and update once more, in the C kernel's lane layout (:mod:`stabtools.sim.ctemplate`):
+#: 16 rings side by side, ring k of a chunk in lane k of each vehicle's row, one fused vector loop per vehicle
+#: over the rings, the state double-buffered; the constant divisions as multiplications by reciprocals and no
+#: statistics, collision, TTC, clamp counts or recording.  The tightest hand-written bound on this ring.
+_YARD_CLANE = r"""
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#define LR 16
+void yard(double *X, double *V, const uint8_t *acc, double *a, int64_t nb, int64_t m, double length, double lv,
+          int64_t steps, double dt, double v_max, const double *par)
+{
+    const double v0 = par[0], T = par[1], s0 = par[2], a_max = par[3], b_max = par[4], k1 = par[5], k2 = par[6],
+                 eta = par[7], tau = par[8];
+    const double inv_sq = 1.0 / (2.0 * sqrt(a_max * b_max)), inv_v0 = 1.0 / v0;  /* one division left */
+    double *buf = malloc(sizeof(double) * (size_t)(5 * m * LR));
+    if (buf == NULL)
+        return;
+    (void)a;
+    for (int64_t c = 0; c + LR <= nb; c += LR) {
+        double *XA = buf, *VA = buf + m * LR, *XB = buf + 2 * m * LR, *VB = buf + 3 * m * LR, *OF = buf + 4 * m * LR;
+        for (int64_t i = 0; i < m; i++)
+            for (int64_t k = 0; k < LR; k++) {
+                XA[i * LR + k] = X[(c + k) * m + i];
+                VA[i * LR + k] = V[(c + k) * m + i];
+                OF[i * LR + k] = (i == 0 ? length : 0.0) - lv;
+            }
+        for (int64_t step = 0; step < steps; step++) {
+            for (int64_t i = 0; i < m; i++) {
+                const int64_t ip = i == 0 ? m - 1 : i - 1;
+                const double *restrict xa = XA + i * LR, *restrict xp = XA + ip * LR, *restrict va = VA + i * LR;
+                const double *restrict vp = VA + ip * LR, *restrict of = OF + i * LR;
+                double *restrict xb = XB + i * LR, *restrict vb = VB + i * LR;
+                if (acc[i]) {
+                    _Pragma("GCC ivdep")
+                    for (int64_t k = 0; k < LR; k++) {
+                        const double s = (xp[k] - xa[k]) + of[k], vi = va[k], dv = vp[k] - vi;
+                        const double ak = k1 * (s - eta - tau * vi) + k2 * dv;
+                        xb[k] = xa[k] + vi * dt;
+                        const double w = vi + ak * dt;
+                        vb[k] = w < 0.0 ? 0.0 : (w > v_max ? v_max : w);
+                    }
+                } else {
+                    _Pragma("GCC ivdep")
+                    for (int64_t k = 0; k < LR; k++) {
+                        const double s = (xp[k] - xa[k]) + of[k], vi = va[k], dv = vp[k] - vi;
+                        const double x = vi * T - vi * dv * inv_sq;
+                        const double ss = s0 + (x > 0.0 ? x : 0.0);
+                        const double r = vi * inv_v0;
+                        const double r2 = r * r;
+                        const double q = ss / s;
+                        const double ak = a_max * (1.0 - r2 * r2 - q * q);
+                        xb[k] = xa[k] + vi * dt;
+                        const double w = vi + ak * dt;
+                        vb[k] = w < 0.0 ? 0.0 : (w > v_max ? v_max : w);
+                    }
+                }
+            }
+            double *t = XA; XA = XB; XB = t;
+            t = VA; VA = VB; VB = t;
+        }
+        for (int64_t i = 0; i < m; i++)
+            for (int64_t k = 0; k < LR; k++) {
+                X[(c + k) * m + i] = XA[i * LR + k];
+                V[(c + k) * m + i] = VA[i * LR + k];
+            }
+    }
+    free(buf);
+}
+"""
+
+
 def yardstick_c(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_every: int = 5,
-                duration: float = 300.0, dt: float = 0.1, v_max: float = 30.0, vectorised: bool = False) -> dict:
+                duration: float = 300.0, dt: float = 0.1, v_max: float = 30.0, vectorised: bool = False,
+                lanes: bool = False) -> dict:
     """The :func:`yardstick` ring loop written in C, compiled like the C kernel.
 
     Same compiler, flags and cache as :mod:`stabtools.sim.ckernel` (:func:`~stabtools.sim.ckernel.c_library`),
@@ -290,21 +363,25 @@ def yardstick_c(*, rings: int = 256, n: int = 40, length: float = 1400.0, acc_ev
         Speed limit [m/s].
     vectorised : bool, default False
         ``False``: :data:`_YARD_C`, :func:`yardstick`'s loop statement for statement.  ``True``:
-        :data:`_YARD_CVEC`, the ring written for the vectoriser and the cache (no branch in any loop), the
-        tightest hand-written bound of the three on what this machine does with this ring.
+        :data:`_YARD_CVEC`, the ring written for the vectoriser and the cache (no branch in any loop).
+    lanes : bool, default False
+        ``True``: :data:`_YARD_CLANE`, the ring in the C kernel's lane layout (16 rings side by side in vector
+        lanes, the rings of a batch that is not a multiple of 16 left out), the tightest hand-written bound of
+        the four on what this machine does with this ring.
 
     Returns
     -------
     dict
-        ``sim.yardstick_c.*`` (``sim.yardstick_cvec.*`` when vectorised): ``cpu_vehicle_steps_per_s`` and
-        ``vehicle_steps_per_s`` (wall), best of 3.
+        ``sim.yardstick_c.*`` (``sim.yardstick_cvec.*`` when vectorised, ``sim.yardstick_clane.*`` with lanes):
+        ``cpu_vehicle_steps_per_s`` and ``vehicle_steps_per_s`` (wall), best of 3.
 
     Raises
     ------
     stabtools.sim.kernel.KernelUnavailable
         If no C compiler is available or the compile fails.
     """
-    source, name = (_YARD_CVEC, "sim.yardstick_cvec") if vectorised else (_YARD_C, "sim.yardstick_c")
+    source, name = ((_YARD_CLANE, "sim.yardstick_clane") if lanes else
+                    (_YARD_CVEC, "sim.yardstick_cvec") if vectorised else (_YARD_C, "sim.yardstick_c"))
     return _time_yardstick(name, _c_yard(source), rings, n, length, acc_every, duration, dt, v_max)
 
 
@@ -491,7 +568,8 @@ def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 3
       noise seeds); ``sim.ring<m>``: one ring of ``m`` = 40, 400, 4000 vehicles (35 m per vehicle).
     * ``sim.yardstick.*`` (:func:`yardstick`, numba) and ``sim.yardstick_c.*`` (:func:`yardstick_c`, the same
       hand-written loop in C with the C kernel's flags) and ``sim.yardstick_cvec.*`` (:func:`yardstick_c` with
-      ``vectorised=True``, the ring written for the vectoriser), 256 paper rings, same horizon;
+      ``vectorised=True``, the ring written for the vectoriser) and ``sim.yardstick_clane.*`` (``lanes=True``, the
+      same in the C kernel's lane layout), 256 paper rings, same horizon;
       ``sim.yardstick_best.cpu_vehicle_steps_per_s`` is the fastest of them (the machine's limit for this ring),
       and ``sim.batch256.<engine>_vs_yardstick`` (CPU) the whole public call against it.
     * ``sim.python_loop.vehicle_steps_per_s``: :func:`plain_loop`, the honest plain-Python float loop, with
@@ -550,6 +628,9 @@ def benchmark(*, quick: bool = False, fd_settings: int = 20, fd_lengths: int = 3
             _say("yardstick (the ring in C written for the vectoriser)")
             out.update(yardstick_c(duration=300.0 * scale, vectorised=True))
             yards.append(out["sim.yardstick_cvec.cpu_vehicle_steps_per_s"])
+            _say("yardstick (the ring in C in the kernel's lane layout)")
+            out.update(yardstick_c(duration=300.0 * scale, lanes=True))
+            yards.append(out["sim.yardstick_clane.cpu_vehicle_steps_per_s"])
         if yards:
             best = out["sim.yardstick_best.cpu_vehicle_steps_per_s"] = max(yards)
             for eng in compiled:

@@ -5,12 +5,14 @@ same order (gaps, collision freeze and park, min gap and TTC histogram, window s
 acceleration clamp, numpy's pairwise summation for the speed statistics, the recording into the chunk
 buffers, energy rates, the update with the speed clamp, non-finite reporting with the numpy engine's
 priority).  The law loops are printed from the numpy engine's op lists by
-:func:`stabtools.sim.codegen.law_source` with ``lang="c"`` (no hand-copied model code).  One difference of
+:func:`stabtools.sim.codegen.law_source` with ``lang="c"`` (no hand-copied model code).  Differences of
 loop order, none of results: rings are independent, so each ring runs every step of a chunk before the next
 ring (its state stays in the cache; numba's kernel runs every ring for one step, then the next step), and a
 non-finite state is reported as the numpy engine reports it: the earliest step, then the lowest phase, then
 the lowest slot.  A law group with few members in a ring is evaluated on those only (numba's kernel evaluates
-every group on the whole ring and selects).
+every group on the whole ring and selects).  Runs of :data:`stabtools.sim.ctemplate.LANES` rings with the same
+law group at every ring position run side by side, one vector lane per ring (the template's lane section);
+the other rings run one at a time.
 
 Compiled with ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on ``PATH``, with :data:`CFLAGS`:
 ``-O3 -march=native`` and, essential for bit-identical results, ``-ffp-contract=off`` (no fused

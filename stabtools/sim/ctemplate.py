@@ -1,7 +1,8 @@
 """The C source of the ring kernel (:mod:`stabtools.sim.ckernel`): the template of ``stk_run`` and its law loops.
 
 The template is numba's kernel (:mod:`stabtools.sim.kernel`) written in C, phase by phase with the same
-floating-point operations per element in the same order; :func:`c_text` fills in the law loops printed by
+floating-point operations per element in the same order, plus a lane section (:data:`LANES` rings of one law
+layout side by side in vector lanes, the per-vehicle phases fused into one pass; :func:`_lanes`); :func:`c_text` fills in the law loops printed by
 :func:`stabtools.sim.codegen.law_source` (``lang="c"``) from the numpy engine's op lists.  Compiling, caching
 and loading the source is :mod:`stabtools.sim.ckernel`'s.
 
@@ -14,7 +15,7 @@ import textwrap
 
 from stabtools.sim.codegen import LawSource
 
-__all__ = ["c_text", "TEMPLATE_VERSION"]
+__all__ = ["c_text", "LANES", "TEMPLATE_VERSION"]
 
 #: Version of the template (part of every kernel's text, so of its cache key).
 TEMPLATE_VERSION = "c5"
@@ -781,7 +782,8 @@ for (int64_t k = 0; k < {LR}; k++) {
 }
 """
 
-#: Rings side by side in one chunk of the lanes.
+#: Rings side by side in one chunk of the lanes: 16 (four AVX2 vectors) measured 3–7 % faster than 8 and as fast as
+#: 32 on the AVX2 development machine (256 mixed 40-vehicle rings, whole simulate calls); 4 was twice as slow.
 LANES = 16
 
 
