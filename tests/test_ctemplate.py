@@ -123,3 +123,18 @@ def test_lanes_nonfinite_error_is_the_numpy_engines(bounds):
         msgs.append(str(exc.value))
     assert msgs[0] == msgs[1]
     assert "scenario 3 " in msgs[0]
+
+
+def test_lane_section_only_in_the_kernel_of_batches_that_can_fill_it(monkeypatch):
+    # the lane section doubles the compile time: a batch of fewer than LANES rings gets the kernel without it
+    import stabtools.sim.api as api
+    from stabtools.sim.ctemplate import c_text
+
+    seen = []
+    real = api.c_loop
+    monkeypatch.setattr(api, "c_loop", lambda laws: seen.append(laws) or real(laws))
+    ring = mixed_ring(N, 900.0)
+    for nb in (1, LANES - 1, LANES, 3 * LANES):
+        simulate([ring] * nb, duration=2.0, engine="c", check_dt=False)
+    assert [laws.lanes for laws in seen] == [False, False, True, True]
+    assert "Lanes:" not in c_text(seen[0]) and "Lanes:" in c_text(seen[2])

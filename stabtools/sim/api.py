@@ -58,6 +58,7 @@ References
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -70,6 +71,7 @@ from stabtools.core.errors import ParameterError, StabilityWarning
 from stabtools.core.limits import Limits, check_seconds, check_simulation, simulation_seconds
 from stabtools.linear.ring import Ring
 from stabtools.sim.ckernel import c_kernel_is_compiled, c_kernel_requested_before, c_loop
+from stabtools.sim.ctemplate import LANES
 from stabtools.sim.energy import VTCPEM, VTCPFM, resolve_energy_model
 from stabtools.sim.engine import _Engine
 from stabtools.sim.initial import (
@@ -359,6 +361,8 @@ def _kernel_backend(eng: _Engine, name: str, laws):
     compiler, numba missing)."""
     if name == "c":
         claws = laws("c")
+        if eng.nb >= LANES:  # a batch that can fill the kernel's lanes: the kernel with its lane section
+            claws = dataclasses.replace(claws, lanes=True)
         return c_kernel_is_compiled(claws), lambda: c_loop(claws)
     if not numba_available():
         raise KernelUnavailable("numba is not installed")

@@ -142,7 +142,7 @@ _TEXTS: dict[tuple, str] = {}
 
 
 def _kernel_text(laws: LawSource) -> str:
-    memo = (laws.lang, laws.prelude, laws.body)
+    memo = (laws.lang, laws.prelude, laws.body, laws.lanes)
     hit = _TEXTS.get(memo)
     if hit is None:
         hit = _TEXTS[memo] = _c_text(laws)
@@ -158,7 +158,7 @@ def _kernel_paths(laws: LawSource) -> tuple[str, object]:
     """``(C source, .so path)`` of the kernel of ``laws``: :func:`_kernel_text` and :func:`_paths`, memoised
     per law text and the environment they read (one dictionary look-up for a set-up that repeats)."""
     env = os.environ
-    memo = (laws.lang, laws.prelude, laws.body, *(env.get(k) for k in _PATH_ENV))
+    memo = (laws.lang, laws.prelude, laws.body, laws.lanes, *(env.get(k) for k in _PATH_ENV))
     hit = _KERNEL_PATHS.get(memo)
     if hit is None:
         text = _kernel_text(laws)

@@ -104,6 +104,9 @@ class LawSource:
         Names of the operations that are not (``"tanh"``, ``"power"``, …).
     lang : str
         The language of the statements (``"python"`` or ``"c"``).
+    lanes : bool
+        The C kernel gets its lane section (:mod:`stabtools.sim.ctemplate`: runs of rings of one layout side by
+        side), a separate shared object built only for batches that can use it (it doubles the compile time).
     """
 
     bodies: tuple
@@ -118,6 +121,7 @@ class LawSource:
     exact: bool = True
     inexact_ops: tuple = ()
     lang: str = "python"
+    lanes: bool = False
 
     @property
     def body(self) -> str:

@@ -824,6 +824,6 @@ def c_text(laws: LawSource) -> str:
     prelude = textwrap.indent(laws.prelude.rstrip("\n"), " " * 4) if laws.prelude else ""
     n_g = len(laws.bodies)
     ring = "" if n_g == 1 else textwrap.indent(_RING_GROUPS.replace("{G}", str(n_g)).rstrip("\n"), " " * 8)
-    lanes = textwrap.indent(_lanes(laws).rstrip("\n"), " " * 4)
+    lanes = textwrap.indent(_lanes(laws).rstrip("\n"), " " * 4) if laws.lanes else ""  # else laned stays NULL
     return (_HEADER.replace("{version}", TEMPLATE_VERSION).replace("{PRELUDE}", prelude).replace("{LANES}", lanes)
             .replace("{LAWS}", laws_text).replace("{RING}", ring).replace("{NG}", str(n_g)))
