@@ -393,8 +393,11 @@ def _equilibria(rings, *, iterations=80, with_beta=True, table: _BatchTable | No
         first = where = np.zeros(1, np.intp)
     else:
         key = np.concatenate([tb.vclass, tb.free.view(np.int64)[:, None]], axis=1)
-        _, first, where = np.unique(key, axis=0, return_index=True, return_inverse=True)
-        where = where.reshape(-1)
+        if (key == key[0]).all():  # one distinct ring (np.unique's answer, without its sort)
+            first, where = np.zeros(1, np.intp), np.zeros(nb, np.intp)
+        else:
+            _, first, where = np.unique(key, axis=0, return_index=True, return_inverse=True)
+            where = where.reshape(-1)
     vclass, target = tb.vclass[first], tb.free[first]
     speed, gaps, beta = _equilibria_unique(tb.reps, vclass, target, iterations, with_beta)
     return speed[where], gaps[where], None if beta is None else beta[where]
@@ -681,8 +684,12 @@ def ring_modes(beta: np.ndarray) -> list[np.ndarray | None]:
     if finite.size == 0:
         return out
     rows = np.ascontiguousarray(beta[finite].reshape(finite.size, -1))
-    _, first, where = np.unique(rows.view(np.dtype((np.void, rows.shape[1] * 8))).ravel(), return_index=True,
-                                return_inverse=True)
+    bits = rows.view(np.int64)
+    if (bits == bits[0]).all():  # one distinct linearisation, bit for bit (np.unique's answer, without its sort)
+        first, where = np.zeros(1, np.intp), np.zeros(finite.size, np.intp)
+    else:
+        _, first, where = np.unique(rows.view(np.dtype((np.void, rows.shape[1] * 8))).ravel(), return_index=True,
+                                    return_inverse=True)
     solved = []
     for b in finite[first].tolist():
         p = ring_period(beta[b])
