@@ -138,3 +138,20 @@ def test_lane_section_only_in_the_kernel_of_batches_that_can_fill_it(monkeypatch
         simulate([ring] * nb, duration=2.0, engine="c", check_dt=False)
     assert [laws.lanes for laws in seen] == [False, False, True, True]
     assert "Lanes:" not in c_text(seen[0]) and "Lanes:" in c_text(seen[2])
+
+
+@pytest.mark.parametrize("m", [129, 300])
+def test_lanes_long_rings_speed_statistics(m):
+    # numpy's pairwise sum switches to blocks above 128 values: the lanes' statistics (pairwise_lanes) must
+    # follow it lane by lane
+    rings = [mixed_ring(m, 35.0 * m, attack="type1", attack_params={"delta": 0.05})] * LANES
+    kw = dict(duration=20.0, stats_every=0.3, initial=ics_for(rings, gap_noise=0.5), check_dt=False)
+    assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
+
+
+def test_infinite_speed_limit_runs_in_the_ring_loop():
+    # the lanes flag a clamped or non-finite speed by clip(w) != w, which needs a finite v_max: an infinite one
+    # leaves the batch to the ring loop, with the same numbers
+    rings = [mixed_ring(N, 900.0)] * LANES
+    kw = dict(duration=30.0, v_max=float("inf"), initial=ics_for(rings, gap_noise=0.5), check_dt=False)
+    assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
