@@ -284,9 +284,10 @@ void yard(double *X, double *V, const uint8_t *acc, double *a, int64_t nb, int64
     const double v0 = par[0], T = par[1], s0 = par[2], a_max = par[3], b_max = par[4], k1 = par[5], k2 = par[6],
                  eta = par[7], tau = par[8];
     const double inv_sq = 1.0 / (2.0 * sqrt(a_max * b_max)), inv_v0 = 1.0 / v0;  /* one division left */
-    double *buf = malloc(sizeof(double) * (size_t)(5 * m * LR));
-    if (buf == NULL)
+    void *raw = malloc(sizeof(double) * (size_t)(5 * m * LR) + 64); /* rows on a 64-byte boundary, as the kernel's */
+    if (raw == NULL)
         return;
+    double *buf = (double *)(((uintptr_t)raw + 63) & ~(uintptr_t)63);
     (void)a;
     for (int64_t c = 0; c + LR <= nb; c += LR) {
         double *XA = buf, *VA = buf + m * LR, *XB = buf + 2 * m * LR, *VB = buf + 3 * m * LR, *OF = buf + 4 * m * LR;
@@ -336,7 +337,7 @@ void yard(double *X, double *V, const uint8_t *acc, double *a, int64_t nb, int64
                 V[(c + k) * m + i] = VA[i * LR + k];
             }
     }
-    free(buf);
+    free(raw);
 }
 """
 
