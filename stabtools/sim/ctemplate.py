@@ -1,9 +1,10 @@
 """The C source of the ring kernel (:mod:`stabtools.sim.ckernel`): the template of ``stk_run`` and its law loops.
 
 The template is numba's kernel (:mod:`stabtools.sim.kernel`) written in C, phase by phase with the same
-floating-point operations per element in the same order, plus a lane section (:data:`LANES` rings of one law
-layout side by side in vector lanes, the per-vehicle phases fused into one pass; :func:`_lanes`); :func:`c_text` fills in the law loops printed by
-:func:`stabtools.sim.codegen.law_source` (``lang="c"``) from the numpy engine's op lists.  Compiling, caching
+floating-point operations per element in the same order, plus, in the kernel of a batch
+(:attr:`~stabtools.sim.codegen.LawSource.lanes`), a lane section: :data:`LANES` rings of one law layout side
+by side in vector lanes, each step a pass of two vector loops (:func:`_lanes`).  :func:`c_text` fills in the
+law loops printed by :func:`stabtools.sim.codegen.law_source` (``lang="c"``) from the numpy engine's op lists.  Compiling, caching
 and loading the source is :mod:`stabtools.sim.ckernel`'s.
 
 May import: ``stabtools.sim.codegen`` (layer ``sim``).
@@ -453,12 +454,14 @@ if (4 * gcnt[lead] <= m)
 #: The lane section of ``stk_run`` (:func:`_lanes`): runs of ``{LR}`` live rings whose vehicles have the same law
 #: group at every ring position, side by side, one vector lane per ring.
 _LANES = r"""/* Lanes: {LR} rings with the same law group at every ring position run side by side, ring k of a chunk in
-   lane k of each vehicle's row (the ring's values {LR} apart), so a vehicle's law, clamps, statistics and update
-   run as one vector loop over the rings, fused in a single pass.  The state, min gaps and speed sums are
-   double-buffered (the pass reads A and writes B), so a ring that must not move at a step (a collision, a
-   non-finite gap or acceleration) keeps its A values; its rare work (freeze and park, TTC histogram, speed
-   statistics, recording, energy, non-finite reporting) runs after the pass from A, the same operations on the
-   same values as the ring loop below.  Rings left over (fewer than {LR} alike, or frozen already) run there. */
+   lane k of each vehicle's row (the ring's values {LR} apart), so each vehicle's work is one vector loop over the
+   rings.  A step is a pass in two halves: the laws of each law group's rows (one loop per group) into AR, then
+   one branch-free loop for the min gaps, speed sums, clamps, the update and a flag of rare work per ring.  The
+   state, min gaps and speed sums are double-buffered (the pass reads A and writes B), so a ring that must not
+   move at a step (a collision, a non-finite gap or acceleration) keeps its A values; its rare work (freeze and
+   park, TTC histogram, clamp counts, recording, energy, non-finite reporting) runs after the pass from A, the
+   same operations on the same values as the ring loop below, and the speed statistics of all lanes at once in
+   numpy's pairwise order.  Rings left over (fewer than {LR} alike, or frozen already) run in the ring loop. */
 if (nb >= {LR} && v_max < INFINITY) { /* an infinite v_max: the ring loop (the flag below needs a finite one) */
     const int64_t mL = m * {LR};
     /* the chunk's rows on a 64-byte boundary (every row, 8 x {LR} bytes, then starts a cache line: no vector load
@@ -545,9 +548,9 @@ if (nb >= {LR} && v_max < INFINITY) { /* an infinite v_max: the ring loop (the f
             int64_t rare[{LR}];
             for (int64_t k = 0; k < {LR}; k++)
                 rare[k] = 0;
-            /* the pass: gaps, min gap, speed sums, the law, clamps, the update and the flag of rare work; one
-               copy per integrator and bounds (a select of two updates or a clamp by ±inf costs the vector
-               loop more than the copy) */
+            /* the pass: the laws, then gaps, min gaps, speed sums, clamps, the update and the flags of rare work
+               (that half in one copy per integrator and bounds: a select of two updates or a clamp by ±inf costs
+               the vector loop more than the copy) */
 {PASS}
             double lstd[{LR}], lamp[{LR}]; /* the speed statistics of every lane (speed_stats, lane by lane) */
             if (do_stat)
@@ -844,8 +847,8 @@ static void speed_stats_lanes(const double *v, int64_t m, double *d2, double *st
 
 """
 
-#: Rings side by side in one chunk of the lanes: 16 (four AVX2 vectors) measured 3–7 % faster than 8 and as fast as
-#: 32 on the AVX2 development machine (256 mixed 40-vehicle rings, whole simulate calls); 4 was twice as slow.
+#: Rings side by side in one chunk of the lanes: 16 (four AVX2 vectors).  On the AVX2 development machine (256
+#: mixed 40-vehicle rings, whole simulate calls, the two-loop pass) 8 lanes took 1.9x and 32 lanes 1.25x as long.
 LANES = 16
 
 
