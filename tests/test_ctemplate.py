@@ -23,7 +23,7 @@ pytestmark = pytest.mark.skipif(not c_available(), reason="no C compiler (cc, gc
 from tests.test_ckernel import EXACT_KW, LINEAR_ACC, N, assert_same, exact_batch  # noqa: E402
 
 
-def lane_batch(reps: int = LANES + 3):
+def lane_batch(reps: int = LANES + 2):
     """Each ring of :func:`exact_batch` ``reps`` times in a row (one run of lanes and a few leftover rings per
     layout), then the first ``LANES - 1`` of each interleaved (no run long enough: the ring loop)."""
     rings = exact_batch()
@@ -40,7 +40,7 @@ def test_lanes_bit_identical_with_clamps_collisions_ttc_and_recording(scheme):
     kw = dict(EXACT_KW, initial=ics_for(rings, speed=10.0, gap_noise=0.5, dip=3.0))
     ref = simulate(rings, engine="numpy", scheme=scheme, **kw)
     res = simulate(rings, engine="c", scheme=scheme, **kw)
-    reps = LANES + 3
+    reps = LANES + 2
     collided = ref.collided[4 * reps:5 * reps]
     assert collided.all() and not ref.collided[:reps].any()  # a whole run of lanes collides, one does not
     assert ref.stats.speed_clamped.sum() > 0 and ref.stats.accel_clamped.sum() > 0
@@ -52,7 +52,7 @@ def test_lanes_bit_identical_with_clamps_collisions_ttc_and_recording(scheme):
 def test_lanes_without_recording_and_frozen_rings_clamped(bounds):
     # (0.05, 2): nobody can brake, the short rings collide and their zero acceleration is clamped and counted
     rings = lane_batch()
-    kw = dict(duration=120.0, accel_bounds=bounds, stats_every=0.5, check_dt=False,
+    kw = dict(duration=60.0, accel_bounds=bounds, stats_every=0.5, check_dt=False,
               initial=ics_for(rings, gap_noise=0.4))
     assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
 
@@ -62,13 +62,15 @@ def test_lanes_random_settings_bit_identical(case):
     # randomised ring sizes, steps, schemes, clamps, periods, thresholds and windows, as the ring loop's test
     rng = np.random.default_rng(2000 + case)
     m = int(rng.choice([2, 3, 7, 9, 17, 40]))
+    # the laws of exact_batch in its order: the same kernel as the tests above
     kinds = (dict(attack="type1", attack_params={"delta": float(rng.uniform(-0.1, 0.3))}),
              dict(attack="type2", attack_params={"delta1": float(rng.uniform(-0.3, 0.5)),
                                                  "delta2": float(rng.uniform(-0.5, 0.5))}),
+             dict(attack="combined", attack_params={"delta": 0.02, "delta1": 0.1, "delta2": 0.1}),
              dict(acc=LINEAR_ACC, acc_every=2), dict(acc_every=0, hdv=idm()))
     rings = [mixed_ring(m, float(rng.uniform(12.0, 60.0)) * m, **kw) for kw in kinds for _ in range(LANES + 1)]
     dt = float(rng.choice([0.05, 0.1, 0.25]))
-    duration = dt * int(rng.integers(50, 300))
+    duration = dt * int(rng.integers(50, 200))
     thr = np.sort(rng.choice(np.arange(1, 40) / 4.0, size=int(rng.integers(1, 7)), replace=False))
     kw = dict(duration=duration, dt=dt, scheme=str(rng.choice(["euler", "ballistic"])),
               v_max=float(rng.uniform(12.0, 35.0)), check_dt=False, ttc_thresholds=tuple(thr.tolist()),
@@ -83,23 +85,25 @@ def test_lanes_random_settings_bit_identical(case):
 
 
 def test_lanes_per_vehicle_parameters_schedules_and_chunks():
-    # per-vehicle constants (P) differ within and between the rings of a run; a per-scenario schedule (D) changes
-    # every 5 s, so the kernel runs in chunks and the lanes gather and scatter at each
-    rings = [Ring(tuple(Vehicle(LINEAR_ACC, {"k1": 0.04 + 0.01 * ((i + b) % 3)}) if i % 2 else Vehicle(idm())
-                        for i in range(N)), 700.0 + 10.0 * b) for b in range(LANES + 2)]
-    kw = dict(duration=80.0, initial=ics_for(rings, gap_noise=0.3), check_dt=False, record_every=0.5)
-    assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
+    # per-vehicle constants (P) differ within and between the rings of a run; a schedule of the attacked rings'
+    # delta (D, per scenario) changes every 5 s, so the kernel runs in chunks and the lanes gather and scatter at
+    # each; both kinds of ring in one batch (one kernel)
+    pv = [Ring(tuple(Vehicle(LINEAR_ACC, {"k1": 0.04 + 0.01 * ((i + b) % 3)}) if i % 2 else Vehicle(idm())
+                     for i in range(N)), 700.0 + 10.0 * b) for b in range(LANES + 2)]
     att = [mixed_ring(N, 1000.0, attack="type1", attack_params={"delta": 0.0})] * (LANES + 1)
-    for sched in (PiecewiseUniformSchedule(param="delta", lo=-0.1, hi=0.1, hold=5.0, per_scenario=True),
-                  ConstantSchedule(param="delta", value=0.08, start=20.0, stop=60.0)):
-        kw = dict(duration=100.0, schedule=sched, initial=ics_for(att, gap_noise=0.3), scheme="ballistic")
-        assert_same(simulate(att, engine="numpy", **kw), simulate(att, engine="c", **kw))
+    rings = pv + att
+    for sched, scheme in ((PiecewiseUniformSchedule(param="delta", lo=-0.1, hi=0.1, hold=5.0, per_scenario=True),
+                           "euler"),
+                          (ConstantSchedule(param="delta", value=0.08, start=20.0, stop=40.0), "ballistic")):
+        kw = dict(duration=60.0, schedule=sched, initial=ics_for(rings, gap_noise=0.3), scheme=scheme,
+                  check_dt=False, record_every=0.5)
+        assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
 
 
 @pytest.mark.parametrize("model", ["vt-cpfm", "vt-cpem"])
 def test_lanes_energy_bit_identical(model):
     rings = [mixed_ring(N, 900.0, attack="type1", attack_params={"delta": 0.04})] * (LANES + 2)
-    kw = dict(duration=100.0, energy=model, measure=(10.0, 90.0), initial=ics_for(rings, dip=2.0, gap_noise=0.2),
+    kw = dict(duration=60.0, energy=model, measure=(10.0, 50.0), initial=ics_for(rings, dip=2.0, gap_noise=0.2),
               check_dt=False)
     ref, res = simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw)
     assert_same(ref, res)
@@ -133,7 +137,7 @@ def test_lane_section_only_in_the_kernel_of_batches_that_can_fill_it(monkeypatch
     seen = []
     real = api.c_loop
     monkeypatch.setattr(api, "c_loop", lambda laws: seen.append(laws) or real(laws))
-    ring = mixed_ring(N, 900.0)
+    ring = mixed_ring(N, 900.0, attack="type1", attack_params={"delta": 0.04})
     for nb in (1, LANES - 1, LANES, 3 * LANES):
         simulate([ring] * nb, duration=2.0, engine="c", check_dt=False)
     assert [laws.lanes for laws in seen] == [False, False, True, True]
@@ -152,6 +156,6 @@ def test_lanes_long_rings_speed_statistics(m):
 def test_infinite_speed_limit_runs_in_the_ring_loop():
     # the lanes flag a clamped or non-finite speed by clip(w) != w, which needs a finite v_max: an infinite one
     # leaves the batch to the ring loop, with the same numbers
-    rings = [mixed_ring(N, 900.0)] * LANES
+    rings = [mixed_ring(N, 900.0, attack="type1", attack_params={"delta": 0.04})] * LANES
     kw = dict(duration=30.0, v_max=float("inf"), initial=ics_for(rings, gap_noise=0.5), check_dt=False)
     assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))

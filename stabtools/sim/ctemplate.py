@@ -426,6 +426,20 @@ _GROUP = """if (lead != {g}) {  /* group {g}: its members only when they are few
     }
 }
 """
+#: A group's law on its members only, whatever their number: the ring loop of a kernel with lanes, which runs only
+#: the few rings the lanes leave over (one law copy per group instead of three: the lane kernel compiles faster).
+_MEMBERS = """{  /* group {g}: its members */
+{HEAD}    const int64_t ng = gcnt[{g}];
+    const int64_t *ix = gidx + {g} * m;
+    for (int64_t kk = 0; kk < ng; kk++) {
+        const int64_t k = ix[kk];
+        const double sk = s[k], dk = dv[k], vk = Vb[k];
+        (void)sk; (void)dk; (void)vk;
+{BODY}
+        a[k] = acc;
+    }
+}
+"""
 #: Per ring, before its steps (several law groups): each group's member count and positions in the ring.
 _RING_GROUPS = """const int64_t *grpb = grp + base;
 int64_t gcnt[{G}];
@@ -894,7 +908,8 @@ def _law_loops(laws: LawSource) -> str:
     other group with at most a quarter of the vehicles on its members only (their ring positions, listed once
     per ring), a larger one as in the numba kernel (:func:`stabtools.sim.kernel._law_loops`): on every vehicle,
     kept (a select) where the vehicle belongs to it.  Either way each member's operations are the same, and
-    every vehicle's final acceleration is its own group's."""
+    every vehicle's final acceleration is its own group's.  In a kernel with lanes (whose ring loop runs only the
+    rings the lanes leave over) every group runs on its members only (:data:`_MEMBERS`)."""
     pairs = list(enumerate(zip(laws.heads, laws.bodies, strict=True)))
     if len(pairs) == 1:
         h, b = pairs[0][1]
@@ -905,6 +920,8 @@ def _law_loops(laws: LawSource) -> str:
         return (template.replace("{g}", str(g)).replace("{HEAD}", textwrap.indent(h, " " * 4))
                 .replace("{BODY}", textwrap.indent(b.rstrip("\n"), " " * depth)))
 
+    if laws.lanes:
+        return "".join(block(_MEMBERS, g, h, b, 8) for g, (h, b) in pairs) + "(void)lead;\n"
     return "".join([*(block(_LEAD, g, h, b, 8) for g, (h, b) in pairs),
                     *(block(_GROUP, g, h, b, 12) for g, (h, b) in pairs)])
 
