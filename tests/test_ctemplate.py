@@ -3,7 +3,9 @@ side by side in vector lanes, double-buffered, with their rare work after the pa
 
 Reference throughout: the numpy engine (``engine="numpy"``), bit for bit (every law here is correctly rounded),
 on batches large enough that the lanes run (``LANES`` or more rings of one layout), with leftover rings, other
-layouts between them and collisions, so both the lanes and the ring loop run in the same call.
+layouts between them and collisions, so both the lanes and the ring loop run in the same call.  The second
+parametrisation of each test (another scheme, bounds, energy model, ring size or random case) is marked slow:
+CI runs it (``-m slow``), the default suite keeps one of each.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ def ics_for(rings, **kw):
     return [InitialCondition(seed=k, **kw) for k in range(len(rings))]
 
 
-@pytest.mark.parametrize("scheme", ["euler", "ballistic"])
+@pytest.mark.parametrize("scheme", ["euler", pytest.param("ballistic", marks=pytest.mark.slow)])
 def test_lanes_bit_identical_with_clamps_collisions_ttc_and_recording(scheme):
     rings = lane_batch()
     kw = dict(EXACT_KW, initial=ics_for(rings, speed=10.0, gap_noise=0.5, dip=3.0))
@@ -48,7 +50,7 @@ def test_lanes_bit_identical_with_clamps_collisions_ttc_and_recording(scheme):
     assert_same(ref, res)
 
 
-@pytest.mark.parametrize("bounds", [None, (-3.0, 1.5), (0.05, 2.0)])
+@pytest.mark.parametrize("bounds", [pytest.param(None, marks=pytest.mark.slow), (-3.0, 1.5), (0.05, 2.0)])
 def test_lanes_without_recording_and_frozen_rings_clamped(bounds):
     # (0.05, 2): nobody can brake, the short rings collide and their zero acceleration is clamped and counted
     rings = lane_batch()
@@ -57,7 +59,7 @@ def test_lanes_without_recording_and_frozen_rings_clamped(bounds):
     assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
 
 
-@pytest.mark.parametrize("case", range(4))
+@pytest.mark.parametrize("case", [0, 1, *(pytest.param(c, marks=pytest.mark.slow) for c in (2, 3))])
 def test_lanes_random_settings_bit_identical(case):
     # randomised ring sizes, steps, schemes, clamps, periods, thresholds and windows, as the ring loop's test
     rng = np.random.default_rng(2000 + case)
@@ -100,7 +102,7 @@ def test_lanes_per_vehicle_parameters_schedules_and_chunks():
         assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
 
 
-@pytest.mark.parametrize("model", ["vt-cpfm", "vt-cpem"])
+@pytest.mark.parametrize("model", ["vt-cpfm", pytest.param("vt-cpem", marks=pytest.mark.slow)])
 def test_lanes_energy_bit_identical(model):
     rings = [mixed_ring(N, 900.0, attack="type1", attack_params={"delta": 0.04})] * (LANES + 2)
     kw = dict(duration=60.0, energy=model, measure=(10.0, 50.0), initial=ics_for(rings, dip=2.0, gap_noise=0.2),
@@ -144,7 +146,7 @@ def test_lane_section_only_in_the_kernel_of_batches_that_can_fill_it(monkeypatch
     assert "Lanes:" not in c_text(seen[0]) and "Lanes:" in c_text(seen[2])
 
 
-@pytest.mark.parametrize("m", [129, 300])
+@pytest.mark.parametrize("m", [129, pytest.param(300, marks=pytest.mark.slow)])
 def test_lanes_long_rings_speed_statistics(m):
     # numpy's pairwise sum switches to blocks above 128 values: the lanes' statistics (pairwise_lanes) must
     # follow it lane by lane
