@@ -465,3 +465,14 @@ def test_law_sources_by_layout_equal_a_fresh_generation():
     mixed = Ring(tuple(Vehicle(LINEAR_ACC, {"k1": 0.01 * (i % 3)}) for i in range(N)), 700.0)
     eng = _Engine((mixed,), (), thr, 0)
     assert eng.layout_key is None and eng._programs is not None
+
+
+def test_compile_flags_by_compiler():
+    # gcc: -O2 with -O3's vectoriser cost model (same speed, faster builds); clang has no -fvect-cost-model: -O3.
+    # Either way the flags that keep the results bit-identical (no contraction, no fast-math) are there.
+    from stabtools.sim.ckernel import CFLAGS, CFLAGS_CLANG, c_flags
+
+    assert c_flags("gcc (Debian 12.2.0-14) 12.2.0") == CFLAGS and "-fvect-cost-model=dynamic" in CFLAGS
+    assert c_flags("Ubuntu clang version 16.0.6") == CFLAGS_CLANG and CFLAGS_CLANG[0] == "-O3"
+    for flags in (CFLAGS, CFLAGS_CLANG):
+        assert "-ffp-contract=off" in flags and not any("fast-math" in f for f in flags)

@@ -347,7 +347,7 @@ AUTO_COMPILE_WORK = 2e8
 #: (e.g. ``duration=1, dt=1e-6``: 1e6 steps, ~50 s on numpy; found by the reliability bench).
 AUTO_COMPILE_STEPS = 3e5
 #: The same two thresholds for the C kernel (:mod:`stabtools.sim.ckernel`), from its compile time
-#: ``KERNEL_C_COMPILE_SECONDS`` (:mod:`stabtools.core.limit_checks`; measured 1.0–1.9 s CPU with gcc 12 -O3):
+#: ``KERNEL_C_COMPILE_SECONDS`` (:mod:`stabtools.core.limit_checks`; measured 0.6–1.9 s CPU with gcc 12):
 #: compiling pays once the numpy engine would spend as long, at its best rate (1e7 vehicle-steps/s, so
 #: 1.5 s × 1e7 ≈ 1.5e7 vehicle-steps) or on its per-step overhead alone (≥ 50 µs a step: 1.5 s / 50 µs = 3e4
 #: steps).

@@ -14,8 +14,11 @@ every group on the whole ring and selects).  Runs of :data:`stabtools.sim.ctempl
 law group at every ring position run side by side, one vector lane per ring (the template's lane section);
 the other rings run one at a time.
 
-Compiled with ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on ``PATH``, with :data:`CFLAGS`:
-``-O3 -march=native`` and, essential for bit-identical results, ``-ffp-contract=off`` (no fused
+Compiled with ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on ``PATH``, with :data:`CFLAGS`
+(:data:`CFLAGS_CLANG` for clang):
+``-O2 -fvect-cost-model=dynamic -march=native`` (-O2 with -O3's vectoriser cost model: the kernels run as fast as
+with ``-O3`` and compile in about 30 % less time, measured with gcc 12) and, essential for bit-identical results,
+``-ffp-contract=off`` (no fused
 multiply-add: gcc contracts ``a*b + c`` by default) and no ``-ffast-math`` (``-fno-math-errno`` only lets
 ``sqrt`` be one instruction; NaN and infinity semantics are kept).  The source goes to
 ``<cache>/kernels/stk_<hash>.c`` and the shared object beside it (:func:`stabtools.sim.kernel.cache_dir`),
@@ -51,11 +54,33 @@ from stabtools.sim.codegen import LawSource
 from stabtools.sim.ctemplate import c_text as _c_text
 from stabtools.sim.kernel import KernelUnavailable, cache_dir, kernel_loop
 
-__all__ = ["CFLAGS", "c_available", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_library", "c_loop"]
+__all__ = ["CFLAGS", "CFLAGS_CLANG", "c_available", "c_flags", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_library", "c_loop"]
 
-#: Flags of every kernel compile (``-mprefer-vector-width=512`` was measured and not kept: no faster on the
-#: AVX-512 development machine, see docs/bench.rst).
-CFLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno", "-fPIC", "-shared", "-std=c99")
+#: Flags of every kernel compile with gcc (``-mprefer-vector-width=512`` was measured and not kept: no faster on the
+#: AVX-512 development machine, see docs/bench.rst).  ``-O2 -fvect-cost-model=dynamic`` is -O2 with -O3's
+#: vectoriser: on the AVX2 machine (gcc 12) the kernels ran as fast as with ``-O3`` (256 mixed rings, one 40- and
+#: one 400-vehicle ring, alternating runs) and compiled in 25–35 % less time.
+CFLAGS = ("-O2", "-fvect-cost-model=dynamic", "-march=native", "-ffp-contract=off", "-fno-math-errno", "-fPIC",
+          "-shared", "-std=c99")
+#: The same for a compiler whose version line names clang (which has no ``-fvect-cost-model``): ``-O3``.
+CFLAGS_CLANG = ("-O3", *CFLAGS[2:])
+
+
+def c_flags(version: str) -> tuple[str, ...]:
+    """The flags of a kernel compile with the compiler whose ``--version`` first line is ``version``.
+
+    Parameters
+    ----------
+    version : str
+        First line of the compiler's ``--version`` (:func:`c_compiler`).
+
+    Returns
+    -------
+    tuple of str
+        :data:`CFLAGS_CLANG` for clang, else :data:`CFLAGS`.
+    """
+    return CFLAGS_CLANG if "clang" in version.lower() else CFLAGS
+
 
 _COMPILER: dict[tuple, tuple] = {}
 
@@ -129,11 +154,12 @@ def _paths(text: str, prefix: str = "stk") -> tuple[object, object, tuple]:
     source, compiler, flags and cache directory."""
     cc, version = c_compiler()
     root = cache_dir() / "kernels"
-    memo = (text, prefix, cc, str(root), CFLAGS)
+    flags = c_flags(version)
+    memo = (text, prefix, cc, str(root), flags)
     hit = _PATHS.get(memo)
     if hit is None:
-        key = hashlib.sha256("\0".join([text, *cc, version, *CFLAGS, _cpu_flags()]).encode()).hexdigest()[:24]
-        hit = _PATHS[memo] = (root / f"{prefix}_{key}.c", root / f"{prefix}_{key}.so", (*cc, *CFLAGS))
+        key = hashlib.sha256("\0".join([text, *cc, version, *flags, _cpu_flags()]).encode()).hexdigest()[:24]
+        hit = _PATHS[memo] = (root / f"{prefix}_{key}.c", root / f"{prefix}_{key}.so", (*cc, *flags))
     return hit
 
 
@@ -310,7 +336,7 @@ def _wrap(fn):
 
 
 def c_library(text: str, prefix: str = "stk") -> ctypes.CDLL:
-    """The shared object of the C source ``text``, compiled with :data:`CFLAGS` (once: cached on disk as
+    """The shared object of the C source ``text``, compiled with :func:`c_flags` (once: cached on disk as
     ``<cache>/kernels/<prefix>_<hash>.so``) and loaded.
 
     Parameters
