@@ -322,6 +322,33 @@ def test_kernel_argument_checks():
         _array("rec_x", np.zeros(2, np.int64), "rec")
 
 
+def random_kinds(rng):
+    """The laws of :func:`exact_batch` in its order, with random attack strengths (``mixed_ring`` keywords)."""
+    return (dict(attack="type1", attack_params={"delta": float(rng.uniform(-0.1, 0.3))}),
+            dict(attack="type2", attack_params={"delta1": float(rng.uniform(-0.3, 0.5)),
+                                                "delta2": float(rng.uniform(-0.5, 0.5))}),
+            dict(attack="combined", attack_params={"delta": 0.02, "delta1": 0.1, "delta2": 0.1}),
+            dict(acc=LINEAR_ACC, acc_every=2), dict(acc_every=0, hdv=idm()))
+
+
+def random_run(rng, initial, max_steps=400):
+    """Random ``simulate`` keywords: step, horizon (50 to ``max_steps`` steps), scheme, speed limit, TTC
+    thresholds, acceleration bounds, recording and statistics periods, warm-up; ``initial(speed=, gap_noise=,
+    dip=)`` makes the initial condition(s) from random values."""
+    dt = float(rng.choice([0.05, 0.1, 0.25]))
+    duration = dt * int(rng.integers(50, max_steps))
+    thr = np.sort(rng.choice(np.arange(1, 40) / 4.0, size=int(rng.integers(1, 7)), replace=False))
+    return dict(duration=duration, dt=dt, scheme=str(rng.choice(["euler", "ballistic"])),
+                v_max=float(rng.uniform(12.0, 35.0)), check_dt=False, ttc_thresholds=tuple(thr.tolist()),
+                accel_bounds=(None if rng.random() < 0.4
+                              else (-float(rng.uniform(1.0, 6.0)), float(rng.uniform(0.5, 3.0)))),
+                record_every=None if rng.random() < 0.3 else dt * int(rng.integers(1, 30)),
+                stats_every=None if rng.random() < 0.2 else dt * int(rng.integers(1, 30)),
+                warmup=float(rng.uniform(0.0, duration / 2)),
+                initial=initial(speed=float(rng.uniform(5.0, 12.0)), gap_noise=float(rng.uniform(0.0, 1.0)),
+                                dip=float(rng.uniform(0.0, 4.0))))
+
+
 @pytest.mark.parametrize("case", range(8))
 def test_random_settings_bit_identical(case):
     # Randomised settings (fixed seeds) on the exact laws of exact_batch at other ring sizes (odd sizes, below
@@ -329,24 +356,8 @@ def test_random_settings_bit_identical(case):
     # periods, thresholds and windows: the C kernel must equal the numpy engine bit for bit every time.
     rng = np.random.default_rng(1000 + case)
     m = int(rng.choice([2, 3, 7, 8, 9, 17, 40, 129]))
-    rings = [mixed_ring(m, float(rng.uniform(12.0, 60.0)) * m, **kw) for kw in (
-        dict(attack="type1", attack_params={"delta": float(rng.uniform(-0.1, 0.3))}),
-        dict(attack="type2", attack_params={"delta1": float(rng.uniform(-0.3, 0.5)),
-                                            "delta2": float(rng.uniform(-0.5, 0.5))}),
-        dict(attack="combined", attack_params={"delta": 0.02, "delta1": 0.1, "delta2": 0.1}),
-        dict(acc=LINEAR_ACC, acc_every=2), dict(acc_every=0, hdv=idm()))]
-    dt = float(rng.choice([0.05, 0.1, 0.25]))
-    duration = dt * int(rng.integers(50, 400))
-    thr = np.sort(rng.choice(np.arange(1, 40) / 4.0, size=int(rng.integers(1, 7)), replace=False))
-    kw = dict(duration=duration, dt=dt, scheme=str(rng.choice(["euler", "ballistic"])),
-              v_max=float(rng.uniform(12.0, 35.0)), check_dt=False, ttc_thresholds=tuple(thr.tolist()),
-              accel_bounds=(None if rng.random() < 0.4
-                            else (-float(rng.uniform(1.0, 6.0)), float(rng.uniform(0.5, 3.0)))),
-              record_every=None if rng.random() < 0.3 else dt * int(rng.integers(1, 30)),
-              stats_every=None if rng.random() < 0.2 else dt * int(rng.integers(1, 30)),
-              warmup=float(rng.uniform(0.0, duration / 2)),
-              initial=InitialCondition(speed=float(rng.uniform(5.0, 12.0)), gap_noise=float(rng.uniform(0.0, 1.0)),
-                                       dip=float(rng.uniform(0.0, 4.0)), seed=case))
+    rings = [mixed_ring(m, float(rng.uniform(12.0, 60.0)) * m, **kw) for kw in random_kinds(rng)]
+    kw = random_run(rng, lambda **ic: InitialCondition(seed=case, **ic))
     ref = simulate(rings, engine="numpy", **kw)
     assert_same(ref, simulate(rings, engine="c", **kw))
 

@@ -22,7 +22,8 @@ from stabtools.sim.ctemplate import LANES
 
 pytestmark = pytest.mark.skipif(not c_available(), reason="no C compiler (cc, gcc or clang)")
 
-from tests.test_ckernel import EXACT_KW, LINEAR_ACC, N, assert_same, exact_batch  # noqa: E402
+from tests.test_ckernel import (  # noqa: E402
+    EXACT_KW, LINEAR_ACC, N, assert_same, exact_batch, random_kinds, random_run)
 
 
 def lane_batch(reps: int = LANES + 2):
@@ -65,24 +66,9 @@ def test_lanes_random_settings_bit_identical(case):
     rng = np.random.default_rng(2000 + case)
     m = int(rng.choice([2, 3, 7, 9, 17, 40]))
     # the laws of exact_batch in its order: the same kernel as the tests above
-    kinds = (dict(attack="type1", attack_params={"delta": float(rng.uniform(-0.1, 0.3))}),
-             dict(attack="type2", attack_params={"delta1": float(rng.uniform(-0.3, 0.5)),
-                                                 "delta2": float(rng.uniform(-0.5, 0.5))}),
-             dict(attack="combined", attack_params={"delta": 0.02, "delta1": 0.1, "delta2": 0.1}),
-             dict(acc=LINEAR_ACC, acc_every=2), dict(acc_every=0, hdv=idm()))
-    rings = [mixed_ring(m, float(rng.uniform(12.0, 60.0)) * m, **kw) for kw in kinds for _ in range(LANES + 1)]
-    dt = float(rng.choice([0.05, 0.1, 0.25]))
-    duration = dt * int(rng.integers(50, 200))
-    thr = np.sort(rng.choice(np.arange(1, 40) / 4.0, size=int(rng.integers(1, 7)), replace=False))
-    kw = dict(duration=duration, dt=dt, scheme=str(rng.choice(["euler", "ballistic"])),
-              v_max=float(rng.uniform(12.0, 35.0)), check_dt=False, ttc_thresholds=tuple(thr.tolist()),
-              accel_bounds=(None if rng.random() < 0.4
-                            else (-float(rng.uniform(1.0, 6.0)), float(rng.uniform(0.5, 3.0)))),
-              record_every=None if rng.random() < 0.3 else dt * int(rng.integers(1, 30)),
-              stats_every=None if rng.random() < 0.2 else dt * int(rng.integers(1, 30)),
-              warmup=float(rng.uniform(0.0, duration / 2)),
-              initial=ics_for(rings, speed=float(rng.uniform(5.0, 12.0)), gap_noise=float(rng.uniform(0.0, 1.0)),
-                              dip=float(rng.uniform(0.0, 4.0))))
+    rings = [mixed_ring(m, float(rng.uniform(12.0, 60.0)) * m, **kw) for kw in random_kinds(rng)
+             for _ in range(LANES + 1)]
+    kw = random_run(rng, lambda **ic: ics_for(rings, **ic), max_steps=200)
     assert_same(simulate(rings, engine="numpy", **kw), simulate(rings, engine="c", **kw))
 
 
