@@ -71,7 +71,7 @@ from stabtools.core.errors import ParameterError, StabilityWarning
 from stabtools.core.limits import Limits, check_seconds, check_simulation, simulation_seconds
 from stabtools.linear.ring import Ring
 from stabtools.sim.ckernel import c_kernel_is_compiled, c_kernel_requested_before, c_loop
-from stabtools.sim.ctemplate import LANES
+from stabtools.sim.clanes import LANES
 from stabtools.sim.energy import VTCPEM, VTCPFM, resolve_energy_model
 from stabtools.sim.engine import _Engine
 from stabtools.sim.initial import (

@@ -10,7 +10,7 @@ loop order, none of results: rings are independent, so each ring runs every step
 ring (its state stays in the cache; numba's kernel runs every ring for one step, then the next step), and a
 non-finite state is reported as the numpy engine reports it: the earliest step, then the lowest phase, then
 the lowest slot.  A law group with few members in a ring is evaluated on those only (numba's kernel evaluates
-every group on the whole ring and selects).  Runs of :data:`stabtools.sim.ctemplate.LANES` rings with the same
+every group on the whole ring and selects).  Runs of :data:`stabtools.sim.clanes.LANES` rings with the same
 law group at every ring position run side by side, one vector lane per ring (the template's lane section);
 the other rings run one at a time.
 

@@ -1,4 +1,4 @@
-"""The C kernel's lane section (:mod:`stabtools.sim.ctemplate`): runs of ``LANES`` rings with the same law layout,
+"""The C kernel's lane section (:mod:`stabtools.sim.clanes`): runs of ``LANES`` rings with the same law layout,
 side by side in vector lanes, double-buffered, with their rare work after the pass.
 
 Reference throughout: the numpy engine (``engine="numpy"``), bit for bit (every law here is correctly rounded),
@@ -18,7 +18,7 @@ from stabtools.linear.ring import Ring, Vehicle, mixed_ring
 from stabtools.models.laws import custom_model, idm
 from stabtools.sim.api import ConstantSchedule, InitialCondition, PiecewiseUniformSchedule, simulate
 from stabtools.sim.ckernel import c_available
-from stabtools.sim.ctemplate import LANES
+from stabtools.sim.clanes import LANES
 
 pytestmark = pytest.mark.skipif(not c_available(), reason="no C compiler (cc, gcc or clang)")
 
