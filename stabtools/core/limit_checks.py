@@ -177,8 +177,8 @@ KERNEL_COMPILE_SECONDS = 30.0
 KERNEL_C_VEHICLE_STEP_SECONDS = 2e-8
 #: ... per time step on top (the ring loop's bookkeeping; the same as numba's).
 KERNEL_C_STEP_SECONDS = 1e-6
-#: CPU seconds the C compiler takes to build a kernel for a new set of laws (gcc 12, :data:`stabtools.sim.ckernel.CFLAGS`: 0.6–1.9 s measured,
-#: including the compiler's start; once, cached on disk).
+#: CPU seconds the C compiler takes to build a kernel for a new set of laws (gcc 12 with
+#: :data:`stabtools.sim.ckernel.CFLAGS`: 0.6–1.9 s measured, including the compiler's start; once, cached on disk).
 KERNEL_C_COMPILE_SECONDS = 3.0
 
 

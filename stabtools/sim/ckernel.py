@@ -11,7 +11,7 @@ ring (its state stays in the cache; numba's kernel runs every ring for one step,
 non-finite state is reported as the numpy engine reports it: the earliest step, then the lowest phase, then
 the lowest slot.  A law group with few members in a ring is evaluated on those only (numba's kernel evaluates
 every group on the whole ring and selects).  Runs of :data:`stabtools.sim.clanes.LANES` rings with the same
-law group at every ring position run side by side, one vector lane per ring (the template's lane section);
+law group at every ring position run side by side, one vector lane per ring (:mod:`stabtools.sim.clanes`);
 the other rings run one at a time.
 
 Compiled with ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on ``PATH``, with :data:`CFLAGS`
@@ -54,7 +54,8 @@ from stabtools.sim.codegen import LawSource
 from stabtools.sim.ctemplate import c_text as _c_text
 from stabtools.sim.kernel import KernelUnavailable, cache_dir, kernel_loop
 
-__all__ = ["CFLAGS", "CFLAGS_CLANG", "c_available", "c_flags", "c_compiler", "c_kernel_for", "c_kernel_is_compiled", "c_library", "c_loop"]
+__all__ = ["CFLAGS", "CFLAGS_CLANG", "c_available", "c_compiler", "c_flags", "c_kernel_for", "c_kernel_is_compiled",
+           "c_library", "c_loop"]
 
 #: Flags of every kernel compile with gcc (``-mprefer-vector-width=512`` was measured and not kept: no faster on the
 #: AVX-512 development machine, see docs/bench.rst).  ``-O2 -fvect-cost-model=dynamic`` is -O2 with -O3's

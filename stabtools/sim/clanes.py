@@ -341,7 +341,8 @@ _LANE_UPDATE = r"""for (int64_t i = 0; i < m; i++) {
 
 #: File-scope helpers of the lane section: numpy's pairwise summation (:c:func:`pairwise`) of ``{LR}`` rings at once,
 #: each lane summed in exactly the scalar function's order.
-_LANE_HELPERS = r"""/* pairwise() of {LR} rings side by side: a holds n rows of {LR} lanes; res[k] is pairwise() of lane k */
+_LANE_HELPERS = r"""/* pairwise() of {LR} rings side by side: a holds n rows of {LR} lanes, res[k] is pairwise() of
+   lane k */
 static void pairwise_lanes(const double *a, int64_t n, double *res)
 {
     if (n < 8) {

@@ -105,8 +105,9 @@ class LawSource:
     lang : str
         The language of the statements (``"python"`` or ``"c"``).
     lanes : bool
-        The C kernel gets its lane section (:mod:`stabtools.sim.ctemplate`: runs of rings of one layout side by
-        side), a separate shared object built only for batches that can use it (it doubles the compile time).
+        The C kernel gets its lane section (:mod:`stabtools.sim.clanes`: runs of rings of one layout side by
+        side), a separate shared object built only for batches that can use it (it takes about 1.7x as long to
+        compile).
     """
 
     bodies: tuple

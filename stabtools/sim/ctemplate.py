@@ -2,9 +2,9 @@
 
 The template is numba's kernel (:mod:`stabtools.sim.kernel`) written in C, phase by phase with the same
 floating-point operations per element in the same order, plus, in the kernel of a batch
-(:attr:`~stabtools.sim.codegen.LawSource.lanes`), the lane section of :mod:`stabtools.sim.clanes`.  :func:`c_text` fills in the
-law loops printed by :func:`stabtools.sim.codegen.law_source` (``lang="c"``) from the numpy engine's op lists.  Compiling, caching
-and loading the source is :mod:`stabtools.sim.ckernel`'s.
+(:attr:`~stabtools.sim.codegen.LawSource.lanes`), the lane section of :mod:`stabtools.sim.clanes`.
+:func:`c_text` fills in the law loops printed by :func:`stabtools.sim.codegen.law_source` (``lang="c"``) from
+the numpy engine's op lists.  Compiling, caching and loading the source is :mod:`stabtools.sim.ckernel`'s.
 
 May import: ``stabtools.sim.codegen``, ``stabtools.sim.clanes`` (layer ``sim``).
 """

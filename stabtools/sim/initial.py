@@ -148,7 +148,7 @@ def _initial_one(ring, ic, seed, equilibria, tb):
     speed = np.full((1, m), v)
     noise = float(ic.gap_noise)
     if noise > 0:
-        eps = np.random.default_rng([seed if ic.seed is None else ic.seed, 0]).normal(0.0, noise, m)[None]
+        eps = normal_rows([seed if ic.seed is None else ic.seed], [noise], m)[0][None]
         eps -= eps.mean(axis=1, keepdims=True)  # as _initial_batch: the same pairwise sum
         gaps += eps
     dip_vehicle = int(np.array([ic.dip_vehicle], dtype=np.int64)[0])
